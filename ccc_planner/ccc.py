@@ -1,0 +1,342 @@
+"""The Circle-Circle-Circle family C^{r1} C^{r2} C^{r3} (paper Sections 4 and 5).
+
+For a start A = (a, alpha), a goal B = (b, beta) and signed terminal radii
+r1, r3 (metres) this module evaluates every member of the family, vectorised
+over any broadcast shape of queries and hyperbola parameters k (radians):
+
+* eq. (centres o1 and o3): ``o1 = a + r1 (-sin alpha, cos alpha)``, likewise o3;
+* Theorem (locus of o2): the hyperbola with foci o1, o3, semi-axes
+  ``a_bar = |r3 - r1| / 2``, ``c_bar = d(o1, o3) / 2``,
+  ``b_bar = sqrt(c_bar**2 - a_bar**2)``, and eq. (o2 of k)
+  ``o2 = R [a_bar sec k, b_bar tan k] + (o1 + o3) / 2``; right branch
+  k in [-pi/2, pi/2), left branch k in [pi/2, 3pi/2);
+* Table (analytical expressions of r2): ``r2 = r1 + sigma * s`` with
+  ``s = d(o2, o1)`` and the sign sigma read from the table -- see
+  :func:`r2_from_table`.  (The compact sign formula printed under the table
+  is wrong when r1 = r3: it can never give LRL, so it is not used.)
+* Table (classification of trajectories): :func:`classification_word`;
+* eq. (changeover points): ``c1 = (r2 o1 - r1 o2) / (r2 - r1)``, likewise c2;
+* Lemma (jump discontinuities): the k_a, k_b where c1 = a or c2 = b,
+  :func:`jump_parameters`;
+* Corollary (k = +-pi/2 is a straight line), represented exactly.
+
+Numerics.  From the table, sigma = psi * sign(cos k) with one constant
+``psi = -sign(r1 - r3)`` (``-sign(r1)`` when r1 = r3) per family.  Writing
+``w1 = sigma (o2 - o1) / s`` and ``w3 = -tau (o2 - o3) / d(o2, o3)`` (tau the
+sign of r3 - r2) gives closed forms that stay finite through k = +-pi/2::
+
+    w1 = psi R [a_bar + c_bar cos k, b_bar sin k] / (c_bar + a_bar cos k)
+    w3 = psi R [a_bar - c_bar cos k, b_bar sin k] / (c_bar - a_bar cos k)
+    c1 = o1 - r1 w1,   c2 = o3 - r3 w3
+    kappa2 = 1 / r2 = cos k / (r1 cos k + psi (c_bar + a_bar cos k))
+
+so the middle curvature is exactly 0 at k = +-pi/2 and the middle arc length
+is computed from its chord (``chord * asin(x) / x``), which loses nothing as
+the radius grows without bound.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .geometry import ANGLE_SNAP, TWO_PI, Pose, Segment, Trajectory, arc_segment
+
+HALF_PI = 0.5 * math.pi
+#: |cos k| below this is taken as exactly 0 (k = +-pi/2, a straight middle).
+COS_K_ZERO = 1e-15
+
+
+def wrap_k(k: np.ndarray | float) -> np.ndarray:
+    """Map hyperbola parameters (radians) into [-pi/2, 3pi/2)."""
+    return np.mod(np.asarray(k, dtype=float) + HALF_PI, TWO_PI) - HALF_PI
+
+
+def r2_from_table(r1: float, r3: float, k: float, s: float) -> float:
+    """Signed middle radius r2 (metres) from the paper's Table of r2 expressions.
+
+    ``s = d(o2, o1)``.  Rows are the signs of (r1, r3); columns the branch of
+    k and whether |r1| >= |r3|.
+    """
+    right = math.cos(k) > 0.0 or (math.cos(k) == 0.0 and k < 0.0)
+    r1_ge_r3 = abs(r1) >= abs(r3)
+    if r1 > 0 and r3 > 0:
+        minus = r1_ge_r3 if right else not r1_ge_r3
+    elif r1 < 0 and r3 < 0:
+        minus = (not r1_ge_r3) if right else r1_ge_r3
+    elif r1 > 0 > r3:
+        minus = right
+    else:
+        minus = not right
+    return r1 - s if minus else r1 + s
+
+
+def classification_word(r1: float, r3: float, k: float) -> str:
+    """The CCC type (e.g. ``"LRL"``) from the paper's classification Table."""
+    right = math.cos(k) > 0.0 or (math.cos(k) == 0.0 and k < 0.0)
+    r1_ge_r3 = abs(r1) >= abs(r3)
+    if r1 > 0 and r3 > 0:
+        return "LRL" if right == r1_ge_r3 else "LLL"
+    if r1 < 0 and r3 < 0:
+        return "RLR" if right == r1_ge_r3 else "RRR"
+    if r1 > 0 > r3:
+        return "LRR" if right else "LLR"
+    return "RLL" if right else "RRL"
+
+
+@dataclass(frozen=True)
+class FamilyGeometry:
+    """Fixed quantities of one family (or a batch of families), all arrays.
+
+    Lengths in metres, angles in radians.  ``exists`` is False where the
+    hyperbola does not exist (d(o1, o3) < |r3 - r1|, or o1 = o3).
+    """
+
+    ax: np.ndarray
+    ay: np.ndarray
+    alpha: np.ndarray
+    bx: np.ndarray
+    by: np.ndarray
+    beta: np.ndarray
+    r1: np.ndarray
+    r3: np.ndarray
+    o1x: np.ndarray
+    o1y: np.ndarray
+    o3x: np.ndarray
+    o3y: np.ndarray
+    nx: np.ndarray
+    ny: np.ndarray
+    a_bar: np.ndarray
+    b_bar: np.ndarray
+    c_bar: np.ndarray
+    psi: np.ndarray
+    exists: np.ndarray
+
+    def take(self, index: np.ndarray) -> FamilyGeometry:
+        """The families at ``index`` (fancy indexing on every field)."""
+        return FamilyGeometry(**{f: getattr(self, f)[index] for f in self.__dataclass_fields__})
+
+
+def family_geometry(start: np.ndarray, goal: np.ndarray, r1: np.ndarray, r3: np.ndarray) -> FamilyGeometry:
+    """Centres o1, o3 (eq. centres) and hyperbola axes (Theorem locus of o2).
+
+    ``start``, ``goal``: arrays (..., 3) of (x, y, heading); ``r1``, ``r3``:
+    signed radii broadcastable to the leading shape.
+    """
+    start = np.asarray(start, dtype=float)
+    goal = np.asarray(goal, dtype=float)
+    ax, ay, alpha = start[..., 0], start[..., 1], start[..., 2]
+    bx, by, beta = goal[..., 0], goal[..., 1], goal[..., 2]
+    r1, r3 = np.broadcast_arrays(np.asarray(r1, dtype=float), np.asarray(r3, dtype=float))
+    ax, ay, alpha, bx, by, beta, r1, r3 = np.broadcast_arrays(ax, ay, alpha, bx, by, beta, r1, r3)
+    o1x = ax - r1 * np.sin(alpha)
+    o1y = ay + r1 * np.cos(alpha)
+    o3x = bx - r3 * np.sin(beta)
+    o3y = by + r3 * np.cos(beta)
+    dx, dy = o3x - o1x, o3y - o1y
+    dist = np.hypot(dx, dy)
+    a_bar = 0.5 * np.abs(r3 - r1)
+    c_bar = 0.5 * dist
+    scale = np.maximum(np.abs(r1), np.abs(r3))
+    # d(o1,o3) = |r3 - r1| within round-off is the Circle-Circle limit: b_bar = 0.
+    cc_limit = np.abs(c_bar - a_bar) <= 1e-13 * np.maximum(scale, c_bar)
+    exists = (dist > 1e-12 * np.maximum(scale, 1.0)) & ((c_bar > a_bar) | cc_limit)
+    c_bar = np.where(cc_limit, np.maximum(c_bar, a_bar), c_bar)
+    b_bar = np.sqrt(np.maximum(c_bar * c_bar - a_bar * a_bar, 0.0))
+    safe = np.where(dist > 0, dist, 1.0)
+    nx, ny = np.where(dist > 0, dx / safe, 1.0), np.where(dist > 0, dy / safe, 0.0)
+    psi = np.where(r1 != r3, -np.sign(r1 - r3), -np.sign(r1))
+    return FamilyGeometry(ax, ay, alpha, bx, by, beta, r1, r3, o1x, o1y, o3x, o3y, nx, ny,
+                          a_bar, b_bar, c_bar, psi, exists)
+
+
+def _unsigned(angle: np.ndarray) -> np.ndarray:
+    """Reduce radians to [0, 2pi), snapping round-off near 0 or 2pi to 0."""
+    a = np.mod(angle, TWO_PI)
+    return np.where((a < ANGLE_SNAP) | (a > TWO_PI - ANGLE_SNAP), 0.0, a)
+
+
+def _asin_over_x(x: np.ndarray) -> np.ndarray:
+    """asin(x) / x, accurate as x -> 0 (x in [0, 1])."""
+    x = np.clip(x, 0.0, 1.0)
+    small = x < 1e-4
+    safe = np.where(small, 1.0, x)
+    return np.where(small, 1.0 + x * x / 6.0 + 0.075 * x**4, np.arcsin(safe) / safe)
+
+
+@dataclass(frozen=True)
+class FamilyMember:
+    """Every quantity of the members at parameters k (arrays; metres, radians).
+
+    ``phi1``, ``phi2``, ``phi3`` are unsigned arc angles (``phi2`` is 0 on a
+    straight); ``len1..3`` arc lengths; ``kappa2`` the middle curvature
+    (1/m, 0 on a straight); ``theta1``/``theta2`` the headings at c1/c2.
+    ``length`` is ``inf`` where the straight limit runs backwards.
+    """
+
+    k: np.ndarray
+    c1x: np.ndarray
+    c1y: np.ndarray
+    c2x: np.ndarray
+    c2y: np.ndarray
+    theta1: np.ndarray
+    theta2: np.ndarray
+    kappa2: np.ndarray
+    phi1: np.ndarray
+    phi2: np.ndarray
+    phi3: np.ndarray
+    len1: np.ndarray
+    len2: np.ndarray
+    len3: np.ndarray
+    length: np.ndarray
+
+
+def evaluate(g: FamilyGeometry, k: np.ndarray, loop1: np.ndarray | bool = False,
+             loop3: np.ndarray | bool = False) -> FamilyMember:
+    """Evaluate family members at hyperbola parameters ``k`` (radians).
+
+    ``loop1``/``loop3``: where the first/last arc angle comes out 0, take it
+    as a deliberate full loop (2 pi) instead -- the one-sided limit at a jump
+    discontinuity k_a / k_b (Lemma on jump discontinuities).
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return _evaluate(g, k, loop1, loop3)
+
+
+def _evaluate(g: FamilyGeometry, k, loop1, loop3) -> FamilyMember:
+    k = np.asarray(k, dtype=float)
+    ck, sk = np.cos(k), np.sin(k)
+    ck = np.where(np.abs(ck) < COS_K_ZERO, 0.0, ck)
+    sk = np.where(ck == 0.0, np.sign(sk), sk)
+    ab, bb, cb, psi = g.a_bar, g.b_bar, g.c_bar, g.psi
+    den1 = cb + ab * ck
+    den3 = cb - ab * ck
+    n1x, n1y = psi * (ab + cb * ck) / den1, psi * bb * sk / den1
+    n3x, n3y = psi * (ab - cb * ck) / den3, psi * bb * sk / den3
+    w1x, w1y = g.nx * n1x - g.ny * n1y, g.ny * n1x + g.nx * n1y
+    w3x, w3y = g.nx * n3x - g.ny * n3y, g.ny * n3x + g.nx * n3y
+    c1x, c1y = g.o1x - g.r1 * w1x, g.o1y - g.r1 * w1y
+    c2x, c2y = g.o3x - g.r3 * w3x, g.o3y - g.r3 * w3y
+    theta1 = np.arctan2(-w1x, w1y)
+    theta2 = np.arctan2(-w3x, w3y)
+    kappa2 = ck / (g.r1 * ck + psi * den1)
+    phi1 = _unsigned(np.sign(g.r1) * (theta1 - g.alpha))
+    phi3 = _unsigned(np.sign(g.r3) * (g.beta - theta2))
+    phi1 = np.where(np.asarray(loop1) & (phi1 == 0.0), TWO_PI, phi1)
+    phi3 = np.where(np.asarray(loop3) & (phi3 == 0.0), TWO_PI, phi3)
+    phi2, len2 = _middle_arc(c1x, c1y, c2x, c2y, theta1, kappa2)
+    len1 = np.abs(g.r1) * phi1
+    len3 = np.abs(g.r3) * phi3
+    length = len1 + len2 + len3
+    length = np.where(g.exists & np.isfinite(length), length, np.inf)
+    return FamilyMember(k, c1x, c1y, c2x, c2y, theta1, theta2, kappa2, phi1, phi2, phi3, len1, len2, len3, length)
+
+
+def _middle_arc(c1x, c1y, c2x, c2y, theta1, kappa2):
+    """Unsigned angle and length (metres) of the middle arc from c1 to c2.
+
+    The chord makes the half turn angle with the heading at c1.  Short arcs
+    use ``chord * asin(x) / x`` (exact as kappa -> 0); long ones angle/|kappa|.
+    A straight (kappa = 0) running backwards has infinite length.
+    """
+    chx, chy = c2x - c1x, c2y - c1y
+    chord = np.hypot(chx, chy)
+    tx, ty = np.cos(theta1), np.sin(theta1)
+    dot = tx * chx + ty * chy
+    cross = tx * chy - ty * chx
+    sgn = np.where(kappa2 >= 0.0, 1.0, -1.0)
+    half = np.arctan2(sgn * cross, dot)
+    phi2 = _unsigned(2.0 * half)
+    abs_kappa = np.abs(kappa2)
+    x = 0.5 * chord * abs_kappa
+    short = (phi2 < math.pi / 3) & (dot >= 0.0)
+    safe_kappa = np.where(abs_kappa > 0.0, abs_kappa, 1.0)
+    long_len = np.where(abs_kappa > 0.0, phi2 / safe_kappa, np.inf)
+    len2 = np.where(short, chord * _asin_over_x(x), long_len)
+    straight = kappa2 == 0.0
+    len2 = np.where(straight, np.where(dot >= 0.0, chord, np.inf), len2)
+    phi2 = np.where(straight, 0.0, phi2)
+    return phi2, len2
+
+
+def jump_parameters(g: FamilyGeometry) -> tuple[np.ndarray, np.ndarray]:
+    """k_a and k_b (radians) of the Lemma on jump discontinuities: c1 = a, c2 = b.
+
+    Closed form from w1 = n(alpha), w3 = n(beta), n(t) = (-sin t, cos t).
+    ``nan`` where b_bar = 0 (no unique solution).
+    """
+    ab, bb, cb = g.a_bar, g.b_bar, g.c_bar
+    safe_b = np.where(bb > 0.0, bb, 1.0)
+
+    def solve(theta, sign_a):
+        ux, uy = -np.sin(theta), np.cos(theta)
+        vx = g.psi * (g.nx * ux + g.ny * uy)
+        vy = g.psi * (-g.ny * ux + g.nx * uy)
+        ck = sign_a * (vx * cb - ab) / (cb - ab * vx)
+        sk = vy * (cb + sign_a * ab * ck) / safe_b
+        return np.where(bb > 0.0, wrap_k(np.arctan2(sk, ck)), np.nan)
+
+    return solve(g.alpha, 1.0), solve(g.beta, -1.0)
+
+
+def curvature_limit_parameters(g: FamilyGeometry, r_min: np.ndarray) -> np.ndarray:
+    """The k (radians) where |r2| = r_min, shape (..., 4), ``nan`` where absent.
+
+    |kappa2| = 1/r_min is linear in cos k:  r_min |cos k| = |(r1 + psi a_bar) cos k + psi c_bar|.
+    """
+    m = g.r1 + g.psi * g.a_bar
+    out = []
+    for denom_sign in (1.0, -1.0):
+        denom = r_min - denom_sign * m
+        safe = np.where(denom != 0.0, denom, 1.0)
+        ck = np.where(denom != 0.0, denom_sign * g.psi * g.c_bar / safe, np.nan)
+        ok = np.abs(ck) <= 1.0
+        base = np.arccos(np.clip(ck, -1.0, 1.0))
+        out.append(np.where(ok, wrap_k(base), np.nan))
+        out.append(np.where(ok, wrap_k(-base), np.nan))
+    return np.stack(out, axis=-1)
+
+
+def member_trajectory(g: FamilyGeometry, m: FamilyMember, r_min: float, desired_length: float) -> Trajectory:
+    """Build the path of one (scalar) family member as a :class:`Trajectory`."""
+    start = Pose(float(g.ax), float(g.ay), float(g.alpha))
+    goal = Pose(float(g.bx), float(g.by), float(g.beta))
+    r1, r3 = float(g.r1), float(g.r3)
+    kappa2 = float(m.kappa2)
+    r2 = math.inf if kappa2 == 0.0 else 1.0 / kappa2
+    if abs(r2) < r_min and abs(r2) > r_min * (1 - 1e-9):
+        r2 = math.copysign(r_min, r2)  # on the curvature limit |r2| = r_min by construction
+    c1 = (float(m.c1x), float(m.c1y))
+    c2 = (float(m.c2x), float(m.c2y))
+    p1 = Pose(c1[0], c1[1], float(m.theta1))
+    p2 = Pose(c2[0], c2[1], float(m.theta2))
+    pieces: list[Segment] = []
+    if m.len1 > 0.0:
+        pieces.append(_arc_between(start, p1, r1, float(m.phi1)))
+    if m.len2 > 0.0:
+        if math.isinf(r2):
+            pieces.append(Segment(None, None, p1, Pose(p2.x, p2.y, p1.theta), 0.0, float(m.len2)))
+        else:
+            pieces.append(_arc_between(p1, p2, r2, float(m.phi2), float(m.len2)))
+    if m.len3 > 0.0:
+        pieces.append(_arc_between(p2, goal, r3, float(m.phi3)))
+    return assemble(pieces, start, goal, desired_length, r_min, r1, r2, r3, float(m.k))
+
+
+def _arc_between(p: Pose, q: Pose, signed_radius: float, angle: float, length: float | None = None) -> Segment:
+    """Arc from pose p to pose q (their computed values, not re-integrated)."""
+    seg = arc_segment(p, signed_radius, angle)
+    return Segment(signed_radius, seg.center, p, q, angle, abs(signed_radius) * angle if length is None else length)
+
+
+def assemble(pieces: list[Segment], start: Pose, goal: Pose, desired_length: float, r_min: float,
+             r1: float, r2: float, r3: float, k: float) -> Trajectory:
+    """A :class:`Trajectory` from non-empty segments: word, length, changeover points."""
+    word = "".join(s.letter for s in pieces)
+    changeovers = tuple(
+        (b.start.x, b.start.y) for a, b in zip(pieces, pieces[1:]) if a.curvature != b.curvature
+    )
+    total = math.fsum(s.length for s in pieces)
+    return Trajectory(word, tuple(pieces), start, goal, total, desired_length, r_min, r1, r2, r3, k, changeovers)

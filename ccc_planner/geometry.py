@@ -1,0 +1,237 @@
+"""Plane geometry of oriented points and circular arcs (paper, Section 2).
+
+Conventions (Definition of the signed radius, paper Definition 2):
+
+* A pose is ``(x, y, theta)``: metres, metres, heading in radians
+  counter-clockwise from +X.
+* A signed radius ``r > 0`` is a left (counter-clockwise) turn, ``r < 0`` a
+  right turn; a straight segment has no radius (``None``).
+* The centre of the turning circle of signed radius ``r`` at pose ``p`` is
+  ``p + r * (-sin theta, cos theta)`` -- the paper's eq. (centres o1 and o3).
+* Arc angles are unsigned, in ``[0, 2*pi)``; a computed angle within
+  ``ANGLE_SNAP`` of ``2*pi`` is round-off and is snapped to 0.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+from .errors import InvalidInputError
+
+TWO_PI = 2.0 * math.pi
+#: Computed arc angles (radians) this close to 0 or 2*pi are taken as 0.
+ANGLE_SNAP = 1e-10
+
+
+class Pose(NamedTuple):
+    """An oriented point: position in metres, heading in radians (CCW from +X)."""
+
+    x: float
+    y: float
+    theta: float
+
+
+def wrap_to_pi(angle: float) -> float:
+    """Wrap an angle (radians) to ``(-pi, pi]``."""
+    wrapped = math.fmod(angle + math.pi, TWO_PI)
+    if wrapped <= 0.0:
+        wrapped += TWO_PI
+    return wrapped - math.pi
+
+
+def unsigned_angle(angle: float) -> float:
+    """Reduce an angle (radians) to ``[0, 2*pi)``, snapping round-off near 2*pi to 0."""
+    a = math.fmod(angle, TWO_PI)
+    if a < 0.0:
+        a += TWO_PI
+    if a >= TWO_PI - ANGLE_SNAP or a < ANGLE_SNAP:
+        return 0.0
+    return a
+
+
+def turning_center(pose: Pose, signed_radius: float) -> tuple[float, float]:
+    """Centre (metres) of the circle of ``signed_radius`` tangent to ``pose``."""
+    return (
+        pose.x - signed_radius * math.sin(pose.theta),
+        pose.y + signed_radius * math.cos(pose.theta),
+    )
+
+
+def heading_on_circle(center: tuple[float, float], signed_radius: float, point: tuple[float, float]) -> float:
+    """Heading (radians) of motion at ``point`` on the circle ``(center, signed_radius)``.
+
+    Inverts ``point = center + r * (sin theta, -cos theta)``.
+    """
+    dx = (point[0] - center[0]) / signed_radius
+    dy = (point[1] - center[1]) / signed_radius
+    return math.atan2(dx, -dy)
+
+
+def as_pose(value: object, name: str) -> Pose:
+    """Validate a pose given as a 3-sequence of finite numbers and return a ``Pose``."""
+    try:
+        x, y, theta = (float(v) for v in value)  # type: ignore[union-attr]
+    except (TypeError, ValueError):
+        raise InvalidInputError(name, value, "a pose is three numbers (x metres, y metres, heading radians)") from None
+    for label, v in (("x", x), ("y", y), ("heading", theta)):
+        if not math.isfinite(v):
+            raise InvalidInputError(name, value, f"{label} must be finite")
+    return Pose(x, y, theta)
+
+
+def positive_finite(value: object, name: str) -> float:
+    """Validate a strictly positive finite number (e.g. r_min in metres)."""
+    try:
+        v = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise InvalidInputError(name, value, "must be a number") from None
+    if not math.isfinite(v) or v <= 0.0:
+        raise InvalidInputError(name, value, "must be finite and > 0")
+    return v
+
+
+def nonnegative_finite(value: object, name: str) -> float:
+    """Validate a finite number >= 0 (e.g. a desired length in metres)."""
+    try:
+        v = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise InvalidInputError(name, value, "must be a number") from None
+    if not math.isfinite(v) or v < 0.0:
+        raise InvalidInputError(name, value, "must be finite and >= 0")
+    return v
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One arc or straight piece of a path.
+
+    Attributes:
+        signed_radius: metres; > 0 left turn, < 0 right turn, ``None`` straight.
+        center: circle centre (metres) or ``None`` for a straight.
+        start, end: poses at the two ends.
+        angle: unsigned turn angle in radians (0 for a straight; a deliberate
+            full loop is exactly ``2*pi``).
+        length: arc length in metres.
+    """
+
+    signed_radius: float | None
+    center: tuple[float, float] | None
+    start: Pose
+    end: Pose
+    angle: float
+    length: float
+
+    @property
+    def curvature(self) -> float:
+        """Signed curvature in 1/metres (0 on a straight)."""
+        return 0.0 if self.signed_radius is None else 1.0 / self.signed_radius
+
+    @property
+    def letter(self) -> str:
+        """``L``, ``R`` or ``S``."""
+        if self.signed_radius is None:
+            return "S"
+        return "L" if self.signed_radius > 0 else "R"
+
+    def pose_at(self, s: float) -> Pose:
+        """Pose after travelling ``s`` metres along this segment (0 <= s <= length)."""
+        x0, y0, th0 = self.start
+        if self.signed_radius is None:
+            return Pose(x0 + s * math.cos(th0), y0 + s * math.sin(th0), th0)
+        r = self.signed_radius
+        th = th0 + s / r
+        cx, cy = self.center  # type: ignore[misc]
+        return Pose(cx + r * math.sin(th), cy - r * math.cos(th), wrap_to_pi(th))
+
+
+def arc_segment(start: Pose, signed_radius: float, angle: float) -> Segment:
+    """Arc of ``signed_radius`` metres turning ``angle`` radians (unsigned) from ``start``."""
+    center = turning_center(start, signed_radius)
+    length = abs(signed_radius) * angle
+    probe = Segment(signed_radius, center, start, start, angle, length)
+    end = probe.pose_at(length)
+    return Segment(signed_radius, center, start, end, angle, length)
+
+
+def straight_segment(start: Pose, length: float) -> Segment:
+    """Straight of ``length`` metres from ``start`` along its heading."""
+    probe = Segment(None, None, start, start, 0.0, length)
+    return Segment(None, None, start, probe.pose_at(length), 0.0, length)
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """A planned path: at most three G1-joined segments.
+
+    Attributes:
+        word: letters of the non-empty segments, e.g. ``"LRL"``, ``"RSL"``,
+            ``"LL"``, ``"L"``; ``""`` for the empty path (start = goal, length 0).
+        segments: the non-empty segments in order.
+        start, goal: the requested poses.
+        length: total length in metres (sum of segment lengths).
+        desired_length: the length that was asked for, metres.
+        r_min: the minimum turning radius, metres.
+        r1, r2, r3: signed radii (metres) of the CCC family member; ``r2`` is
+            ``math.inf`` when the middle circle is a straight line (k = +-pi/2).
+        k: the hyperbola parameter of the middle circle's centre, radians in
+            ``[-pi/2, 3*pi/2)`` (``nan`` where the family is degenerate).
+        changeover_points: points (metres) where curvature changes between
+            consecutive segments, at most two.
+    """
+
+    word: str
+    segments: tuple[Segment, ...]
+    start: Pose
+    goal: Pose
+    length: float
+    desired_length: float
+    r_min: float
+    r1: float
+    r2: float
+    r3: float
+    k: float
+    changeover_points: tuple[tuple[float, float], ...] = field(default=())
+
+    @property
+    def end_pose(self) -> Pose:
+        """Pose reached at the end of the last segment."""
+        return self.segments[-1].end if self.segments else self.start
+
+    @property
+    def min_abs_radius(self) -> float:
+        """Smallest |radius| on the path in metres (``inf`` if all straight)."""
+        radii = [abs(s.signed_radius) for s in self.segments if s.signed_radius is not None]
+        return min(radii) if radii else math.inf
+
+    @property
+    def max_curvature_jump(self) -> float:
+        """Largest |change of curvature| (1/metres) at a join."""
+        jumps = [abs(b.curvature - a.curvature) for a, b in zip(self.segments, self.segments[1:])]
+        return max(jumps) if jumps else 0.0
+
+    def to_dict(self) -> dict:
+        """JSON-ready dictionary (the ``ccc-plan path`` output format)."""
+        return {
+            "word": self.word,
+            "length": self.length,
+            "desired_length": self.desired_length,
+            "r_min": self.r_min,
+            "r1": self.r1,
+            "r2": None if math.isinf(self.r2) else self.r2,
+            "r3": self.r3,
+            "k": None if math.isnan(self.k) else self.k,
+            "segments": [
+                {
+                    "signed_radius": s.signed_radius,
+                    "center": None if s.center is None else list(s.center),
+                    "start": list(s.start),
+                    "end": list(s.end),
+                    "angle": s.angle,
+                    "length": s.length,
+                }
+                for s in self.segments
+            ],
+            "changeover_points": [list(p) for p in self.changeover_points],
+        }
