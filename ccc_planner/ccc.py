@@ -42,11 +42,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .geometry import ANGLE_SNAP, TWO_PI, Pose, Segment, Trajectory, arc_segment
+from .geometry import ANGLE_SNAP, TWO_PI, Pose, Segment, Trajectory, turning_center
 
 HALF_PI = 0.5 * math.pi
-#: |cos k| below this is taken as exactly 0 (k = +-pi/2, a straight middle).
-COS_K_ZERO = 1e-15
+#: |cos k| below this (k within ~10 ulps of +-pi/2) is taken as exactly 0: a straight middle.
+COS_K_ZERO = 4e-15
 
 
 def wrap_k(k: np.ndarray | float) -> np.ndarray:
@@ -193,23 +193,71 @@ class FamilyMember:
     length: np.ndarray
 
 
+def member_at(m: FamilyMember, index) -> FamilyMember:
+    """The member(s) at ``index`` of a vectorised evaluation."""
+    return FamilyMember(**{f: getattr(m, f)[index] for f in m.__dataclass_fields__})
+
+
+def validity_and_loops(g: FamilyGeometry, k: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """|kappa2| (1/m) and whether the first/last arc angles exceed pi, at k -- without the lengths.
+
+    The cheap part of :func:`evaluate`, for interval midpoints.
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ck, sk = np.cos(k), np.sin(k)
+        ab, bb, cb, psi = g.a_bar, g.b_bar, g.c_bar, g.psi
+        den1, den3 = cb + ab * ck, cb - ab * ck
+        n1x, n1y = psi * (ab + cb * ck) / den1, psi * bb * sk / den1
+        n3x, n3y = psi * (ab - cb * ck) / den3, psi * bb * sk / den3
+        theta1 = np.arctan2(-(g.nx * n1x - g.ny * n1y), g.ny * n1x + g.nx * n1y)
+        theta2 = np.arctan2(-(g.nx * n3x - g.ny * n3y), g.ny * n3x + g.nx * n3y)
+        kappa2 = np.abs(ck / (g.r1 * ck + psi * den1))
+        phi1 = _unsigned(np.sign(g.r1) * (theta1 - g.alpha))
+        phi3 = _unsigned(np.sign(g.r3) * (g.beta - theta2))
+    return np.where(g.exists, kappa2, np.inf), phi1 > math.pi, phi3 > math.pi
+
+
+#: The straight-line limits k = +-pi/2 (3pi/2 is -pi/2 once round).
+POLES = np.array([-HALF_PI, HALF_PI, 1.5 * math.pi])
+
+
+def nearest_pole(k: np.ndarray) -> np.ndarray:
+    """The straight-line limit (radians) nearest to each k."""
+    k = np.asarray(k, dtype=float)
+    return POLES[np.argmin(np.abs(k[..., None] - POLES), axis=-1)]
+
+
 def evaluate(g: FamilyGeometry, k: np.ndarray, loop1: np.ndarray | bool = False,
-             loop3: np.ndarray | bool = False) -> FamilyMember:
+             loop3: np.ndarray | bool = False, offset: np.ndarray | None = None) -> FamilyMember:
     """Evaluate family members at hyperbola parameters ``k`` (radians).
 
     ``loop1``/``loop3``: where the first/last arc angle comes out 0, take it
     as a deliberate full loop (2 pi) instead -- the one-sided limit at a jump
     discontinuity k_a / k_b (Lemma on jump discontinuities).
+
+    With ``offset``, ``k`` must be a straight-line limit (+-pi/2, 3pi/2) and the
+    parameter is ``k + offset``: ``cos = -sin(k) sin(offset)`` keeps full
+    relative precision however close to the straight the member is (a float
+    k near pi/2 resolves cos k only to ~2e-16, far too coarse when d(o1, o3)
+    is tiny or the desired length huge).
     """
     with np.errstate(divide="ignore", invalid="ignore"):
-        return _evaluate(g, k, loop1, loop3)
+        return _evaluate(g, k, loop1, loop3, offset)
 
 
-def _evaluate(g: FamilyGeometry, k, loop1, loop3) -> FamilyMember:
-    k = np.asarray(k, dtype=float)
-    ck, sk = np.cos(k), np.sin(k)
-    ck = np.where(np.abs(ck) < COS_K_ZERO, 0.0, ck)
-    sk = np.where(ck == 0.0, np.sign(sk), sk)
+def _cos_sin(k: np.ndarray, offset: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    if offset is None:
+        k = np.asarray(k, dtype=float)
+        ck, sk = np.cos(k), np.sin(k)
+        ck = np.where(np.abs(ck) < COS_K_ZERO, 0.0, ck)  # a float k within ~10 ulps of +-pi/2 is the pole
+        return ck, np.where(ck == 0.0, np.sign(sk), sk), k
+    offset = np.asarray(offset, dtype=float)
+    sign = np.where(np.sin(k) > 0.0, 1.0, -1.0)
+    return -sign * np.sin(offset), sign * np.cos(offset), k + offset
+
+
+def _evaluate(g: FamilyGeometry, k, loop1, loop3, offset) -> FamilyMember:
+    ck, sk, k = _cos_sin(k, offset)
     ab, bb, cb, psi = g.a_bar, g.b_bar, g.c_bar, g.psi
     den1 = cb + ab * ck
     den3 = cb - ab * ck
@@ -226,7 +274,8 @@ def _evaluate(g: FamilyGeometry, k, loop1, loop3) -> FamilyMember:
     phi3 = _unsigned(np.sign(g.r3) * (g.beta - theta2))
     phi1 = np.where(np.asarray(loop1) & (phi1 == 0.0), TWO_PI, phi1)
     phi3 = np.where(np.asarray(loop3) & (phi3 == 0.0), TWO_PI, phi3)
-    phi2, len2 = _middle_arc(c1x, c1y, c2x, c2y, theta1, kappa2)
+    touch = 1e-12 * (1.0 + np.abs(g.r1) + np.abs(g.r3) + g.c_bar)
+    phi2, len2 = _middle_arc(c1x, c1y, c2x, c2y, theta1, kappa2, touch)
     len1 = np.abs(g.r1) * phi1
     len3 = np.abs(g.r3) * phi3
     length = len1 + len2 + len3
@@ -234,12 +283,14 @@ def _evaluate(g: FamilyGeometry, k, loop1, loop3) -> FamilyMember:
     return FamilyMember(k, c1x, c1y, c2x, c2y, theta1, theta2, kappa2, phi1, phi2, phi3, len1, len2, len3, length)
 
 
-def _middle_arc(c1x, c1y, c2x, c2y, theta1, kappa2):
+def _middle_arc(c1x, c1y, c2x, c2y, theta1, kappa2, touch):
     """Unsigned angle and length (metres) of the middle arc from c1 to c2.
 
     The chord makes the half turn angle with the heading at c1.  Short arcs
     use ``chord * asin(x) / x`` (exact as kappa -> 0); long ones angle/|kappa|.
-    A straight (kappa = 0) running backwards has infinite length.
+    A straight (kappa = 0) running backwards has infinite length.  A chord
+    shorter than ``touch`` (metres) means c1 = c2 (the Circle-Circle limit):
+    no middle arc.
     """
     chx, chy = c2x - c1x, c2y - c1y
     chord = np.hypot(chx, chy)
@@ -255,10 +306,43 @@ def _middle_arc(c1x, c1y, c2x, c2y, theta1, kappa2):
     safe_kappa = np.where(abs_kappa > 0.0, abs_kappa, 1.0)
     long_len = np.where(abs_kappa > 0.0, phi2 / safe_kappa, np.inf)
     len2 = np.where(short, chord * _asin_over_x(x), long_len)
+    phi2 = np.where(short, 2.0 * np.arcsin(np.clip(x, 0.0, 1.0)), phi2)  # as precise as len2 near straight
+    phi2 = np.where(phi2 < ANGLE_SNAP, 0.0, phi2)  # below the snap: a straight (to 1e-10 of its length)
     straight = kappa2 == 0.0
     len2 = np.where(straight, np.where(dot >= 0.0, chord, np.inf), len2)
     phi2 = np.where(straight, 0.0, phi2)
-    return phi2, len2
+    touching = chord <= touch
+    return np.where(touching, 0.0, phi2), np.where(touching, 0.0, len2)
+
+
+def _angle_gap(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """|a - b| modulo 2 pi, in [0, pi] (radians)."""
+    return np.abs(np.remainder(a - b + math.pi, TWO_PI) - math.pi)
+
+
+def consistency_error(g: FamilyGeometry, m: FamilyMember) -> tuple[np.ndarray, np.ndarray]:
+    """How far the arcs fail to meet the joins they claim: (metres, radians).
+
+    Re-integrates each piece from the start pose -- arc 1 about o1, the middle
+    piece by its chord ``len2 * sinc(kappa2 len2 / 2)``, arc 3 about o3 -- and
+    returns the worst misses of c1, c2, b (metres) and of the headings
+    (radians).  Members whose middle circle (nearly) coincides with a terminal
+    circle are ill-conditioned and show up here.
+    """
+    s1, s3 = np.sign(g.r1), np.sign(g.r3)
+    th1 = g.alpha + s1 * m.phi1
+    kappa2 = np.where(m.phi2 == 0.0, 0.0, m.kappa2)
+    half = 0.5 * kappa2 * np.where(np.isfinite(m.len2), m.len2, 0.0)
+    chord = m.len2 * np.sinc(half / math.pi)
+    th3 = m.theta2 + s3 * m.phi3
+    position = np.maximum.reduce([
+        np.hypot(g.o1x + g.r1 * np.sin(th1) - m.c1x, g.o1y - g.r1 * np.cos(th1) - m.c1y),
+        np.hypot(m.c1x + chord * np.cos(m.theta1 + half) - m.c2x, m.c1y + chord * np.sin(m.theta1 + half) - m.c2y),
+        np.hypot(g.o3x + g.r3 * np.sin(th3) - g.bx, g.o3y - g.r3 * np.cos(th3) - g.by),
+    ])
+    heading = np.maximum.reduce([_angle_gap(th1, m.theta1), _angle_gap(m.theta1 + 2.0 * half, m.theta2),
+                                 _angle_gap(th3, g.beta)])
+    return position, heading
 
 
 def jump_parameters(g: FamilyGeometry) -> tuple[np.ndarray, np.ndarray]:
@@ -305,7 +389,8 @@ def member_trajectory(g: FamilyGeometry, m: FamilyMember, r_min: float, desired_
     goal = Pose(float(g.bx), float(g.by), float(g.beta))
     r1, r3 = float(g.r1), float(g.r3)
     kappa2 = float(m.kappa2)
-    r2 = math.inf if kappa2 == 0.0 else 1.0 / kappa2
+    # an arc whose turn angle is below the snap (1e-10 rad) is a straight to within 1e-10 of its length
+    r2 = math.inf if kappa2 == 0.0 or float(m.phi2) == 0.0 else 1.0 / kappa2
     if abs(r2) < r_min and abs(r2) > r_min * (1 - 1e-9):
         r2 = math.copysign(r_min, r2)  # on the curvature limit |r2| = r_min by construction
     c1 = (float(m.c1x), float(m.c1y))
@@ -314,21 +399,15 @@ def member_trajectory(g: FamilyGeometry, m: FamilyMember, r_min: float, desired_
     p2 = Pose(c2[0], c2[1], float(m.theta2))
     pieces: list[Segment] = []
     if m.len1 > 0.0:
-        pieces.append(_arc_between(start, p1, r1, float(m.phi1)))
+        pieces.append(Segment(r1, (float(g.o1x), float(g.o1y)), start, p1, float(m.phi1), float(m.len1)))
     if m.len2 > 0.0:
         if math.isinf(r2):
             pieces.append(Segment(None, None, p1, Pose(p2.x, p2.y, p1.theta), 0.0, float(m.len2)))
         else:
-            pieces.append(_arc_between(p1, p2, r2, float(m.phi2), float(m.len2)))
+            pieces.append(Segment(r2, turning_center(p1, r2), p1, p2, float(m.phi2), float(m.len2)))
     if m.len3 > 0.0:
-        pieces.append(_arc_between(p2, goal, r3, float(m.phi3)))
+        pieces.append(Segment(r3, (float(g.o3x), float(g.o3y)), p2, goal, float(m.phi3), float(m.len3)))
     return assemble(pieces, start, goal, desired_length, r_min, r1, r2, r3, float(m.k))
-
-
-def _arc_between(p: Pose, q: Pose, signed_radius: float, angle: float, length: float | None = None) -> Segment:
-    """Arc from pose p to pose q (their computed values, not re-integrated)."""
-    seg = arc_segment(p, signed_radius, angle)
-    return Segment(signed_radius, seg.center, p, q, angle, abs(signed_radius) * angle if length is None else length)
 
 
 def assemble(pieces: list[Segment], start: Pose, goal: Pose, desired_length: float, r_min: float,

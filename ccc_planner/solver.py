@@ -23,8 +23,10 @@ acceleration), tie-break smallest curvature jump.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
+from typing import NamedTuple
 
 import numpy as np
 
@@ -32,13 +34,17 @@ from .ccc import (
     HALF_PI,
     FamilyGeometry,
     FamilyMember,
+    consistency_error,
     curvature_limit_parameters,
     evaluate,
     family_geometry,
     jump_parameters,
+    member_at,
     member_trajectory,
+    nearest_pole,
+    validity_and_loops,
 )
-from .dubins import dubins_candidates
+from .dubins import candidate_segment_lengths, dubins_candidates
 from .errors import InvalidInputError, PlanningFailure, UnreachableLengthError
 from .geometry import TWO_PI, Pose, Segment, Trajectory, arc_segment, as_pose, nonnegative_finite, positive_finite
 from .reachability import Reachability, reachable_lengths
@@ -70,12 +76,26 @@ def _validate(start: object, goal: object, length: object, r_min: object, object
 # Bracketing and root-finding on l(k) over many families at once
 # ---------------------------------------------------------------------------
 
-def _cut_points(g: FamilyGeometry, r_min: np.ndarray, grid: int) -> np.ndarray:
+def _near_pole_points(g: FamilyGeometry, r_min: np.ndarray) -> np.ndarray:
+    """k (F, 192) approaching each straight-line limit where |r2| - |r1| ~ c_bar / |cos k| passes
+    geometric multiples of r_min: resolves members within ~c_bar / r_min of a pole (tiny d(o1, o3))."""
+    multiples = np.geomspace(1e-6, 1e6, 48)
+    offset = np.arcsin(np.clip(g.c_bar[:, None] / (r_min[:, None] * multiples), 0.0, 1.0))
+    poles = (-HALF_PI, HALF_PI, HALF_PI, 1.5 * math.pi)
+    sides = (1.0, -1.0, 1.0, -1.0)
+    return np.concatenate([p + side * offset for p, side in zip(poles, sides)], axis=1)
+
+
+def _cut_points(g: FamilyGeometry, r_min: np.ndarray, grid: int, near_poles: bool = False) -> np.ndarray:
     """Sorted k (F, P) cutting each family's k-circle into continuous pieces."""
     n = g.r1.shape[0]
     base = np.linspace(-HALF_PI, 1.5 * math.pi, grid + 1)
     k_a, k_b = jump_parameters(g)
-    extra = np.concatenate([k_a[:, None], k_b[:, None], curvature_limit_parameters(g, r_min)], axis=1)
+    straights = np.broadcast_to(np.array([-HALF_PI, HALF_PI, 1.5 * math.pi]), (n, 3))
+    parts = [k_a[:, None], k_b[:, None], curvature_limit_parameters(g, r_min), straights]
+    if near_poles:
+        parts.append(_near_pole_points(g, r_min))
+    extra = np.concatenate(parts, axis=1)
     extra = np.where(np.isfinite(extra), extra, -HALF_PI)
     pts = np.concatenate([np.broadcast_to(base, (n, base.size)), extra], axis=1)
     return np.sort(pts, axis=1)
@@ -85,24 +105,33 @@ def _valid(m: FamilyMember, g: FamilyGeometry, r_min: np.ndarray, slack: float) 
     return g.exists & np.isfinite(m.length) & (np.abs(m.kappa2) * r_min <= 1.0 + slack)
 
 
-def _approach_pole(g: FamilyGeometry, lo, hi, loop1, loop3, target, pole_at_hi):
-    """Move the infinite end of each bracket towards the pole until l > target."""
-    width = hi - lo
-    best = np.where(pole_at_hi, lo, hi)
-    f_best = np.full(lo.shape, np.nan)
-    for exponent in range(1, 16):
+def _well_formed(m: FamilyMember, g: FamilyGeometry, ftol: np.ndarray) -> np.ndarray:
+    """The member's pieces really meet at its joins: to 1/10 of the length tolerance (metres)
+    and of the heading tolerance that implies on the terminal circles (radians)."""
+    position, heading = consistency_error(g, m)
+    radius = np.maximum(np.abs(g.r1), np.abs(g.r3))
+    return (position <= 0.1 * ftol) & (heading <= np.maximum(1e-10, 0.1 * ftol / radius))
+
+
+def _approach_pole(g: FamilyGeometry, pole, off_lo, off_hi, loop1, loop3, target, pole_at_hi):
+    """Offsets from the pole where l > target, moving the infinite end towards the pole."""
+    width = off_hi - off_lo
+    best = np.full(off_lo.shape, np.nan)
+    f_best = np.full(off_lo.shape, np.nan)
+    for exponent in range(1, 40):
         d = width * 10.0 ** (-exponent)
-        k = np.where(pole_at_hi, hi - d, lo + d)
-        m = evaluate(g, k, loop1, loop3)
-        f = m.length - target
+        off = np.where(pole_at_hi, off_hi - d, off_lo + d)
+        f = evaluate(g, pole, loop1, loop3, off).length - target
         take = np.isnan(f_best) & np.isfinite(f) & (f > 0)
-        best = np.where(take, k, best)
+        best = np.where(take, off, best)
         f_best = np.where(take, f, f_best)
+        if not np.isnan(f_best).any():
+            break
     return best, f_best
 
 
-def _illinois(g: FamilyGeometry, a, b, fa, fb, loop1, loop3, target, ftol):
-    """Vectorised Illinois (regula falsi) with periodic bisection; returns k."""
+def _illinois(g: FamilyGeometry, pole, a, b, fa, fb, loop1, loop3, target, ftol):
+    """Vectorised Illinois (regula falsi) with periodic bisection on offsets from ``pole``."""
     side = np.zeros(a.shape)
     c = 0.5 * (a + b)
     done = np.zeros(a.shape, dtype=bool)
@@ -110,10 +139,9 @@ def _illinois(g: FamilyGeometry, a, b, fa, fb, loop1, loop3, target, ftol):
         denom = fb - fa
         rf = np.where(denom != 0, (a * fb - b * fa) / np.where(denom != 0, denom, 1.0), 0.5 * (a + b))
         bad = ~((rf > np.minimum(a, b)) & (rf < np.maximum(a, b))) | (it % 5 == 4)
-        c_new = np.where(bad, 0.5 * (a + b), rf)
-        c = np.where(done, c, c_new)
-        fc = evaluate(g, c, loop1, loop3).length - target
-        done = done | (np.abs(fc) <= ftol) | (np.abs(b - a) <= 4e-16 * np.maximum(np.abs(c), 1.0))
+        c = np.where(done, c, np.where(bad, 0.5 * (a + b), rf))
+        fc = evaluate(g, pole, loop1, loop3, c).length - target
+        done = done | (np.abs(fc) <= ftol) | (np.abs(b - a) <= np.maximum(4e-16 * np.abs(c), 1e-300))
         same_b = np.sign(fc) == np.sign(fb)
         upd_b = ~done & same_b
         upd_a = ~done & ~same_b
@@ -127,58 +155,104 @@ def _illinois(g: FamilyGeometry, a, b, fa, fb, loop1, loop3, target, ftol):
     return c
 
 
-def solve_families(g: FamilyGeometry, target: np.ndarray, r_min: np.ndarray, ftol: np.ndarray,
-                   grid: int = GRID_POINTS) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """All members of families ``g`` (1-D, F of them) with length ``target``.
+def _end_lengths(m: FamilyMember, g: FamilyGeometry, loop1: np.ndarray, loop3: np.ndarray) -> np.ndarray:
+    """Lengths at interval ends with the interval's loop flags (one-sided limits at k_a, k_b)."""
+    extra1 = np.where(loop1 & (m.phi1 == 0.0), TWO_PI * np.abs(g.r1), 0.0)
+    extra3 = np.where(loop3 & (m.phi3 == 0.0), TWO_PI * np.abs(g.r3), 0.0)
+    return m.length + extra1 + extra3
 
-    ``target``, ``r_min``, ``ftol`` broadcast against the F families.
-    Returns (family index, k, loop1, loop3) arrays of the solutions found.
+
+def _subdivide(g: FamilyGeometry, pole, lo, hi, f_lo, f_hi, loop1, loop3, target, parts: int = 8):
+    """Split brackets (offsets from ``pole``) into ``parts``; keep every sub-bracket with a sign change."""
+    t = np.linspace(0.0, 1.0, parts + 1)[1:-1]
+    off = lo[:, None] + (hi - lo)[:, None] * t
+    f = evaluate(_expand(g), pole[:, None], loop1[:, None], loop3[:, None], off).length - target[:, None]
+    offs = np.concatenate([lo[:, None], off, hi[:, None]], axis=1)
+    fs = np.concatenate([f_lo[:, None], f, f_hi[:, None]], axis=1)
+    change = np.isfinite(fs[:, :-1]) & np.isfinite(fs[:, 1:]) & (np.sign(fs[:, :-1]) * np.sign(fs[:, 1:]) < 0)
+    row, col = np.nonzero(change)
+    return row, offs[row, col], offs[row, col + 1], fs[row, col], fs[row, col + 1]
+
+
+class Solutions(NamedTuple):
+    """Members found by :func:`solve_families`: family index, k = pole + offset (radians), loop flags."""
+
+    family: np.ndarray
+    pole: np.ndarray
+    offset: np.ndarray
+    loop1: np.ndarray
+    loop3: np.ndarray
+
+    @staticmethod
+    def concatenate(parts: list[Solutions]) -> Solutions:
+        return Solutions(*(np.concatenate([p[i] for p in parts]) for i in range(5)))
+
+
+def solve_families(g: FamilyGeometry, target: np.ndarray, r_min: np.ndarray, ftol: np.ndarray,
+                   grid: int = GRID_POINTS, near_poles: bool = False) -> Solutions:
+    """All members of families ``g`` (1-D, F of them) with length ``target`` (metres).
+
+    ``target``, ``r_min``, ``ftol`` broadcast against the F families.  ``grid``
+    uniform cut points, plus with ``near_poles`` geometric ones towards k = +-pi/2.
     """
     target = np.broadcast_to(np.asarray(target, dtype=float), g.r1.shape)
     r_min = np.broadcast_to(np.asarray(r_min, dtype=float), g.r1.shape)
     ftol = np.broadcast_to(np.asarray(ftol, dtype=float), g.r1.shape)
-    pts = _cut_points(g, r_min, grid)
+    pts = _cut_points(g, r_min, grid, near_poles)
     lo, hi = pts[:, :-1], pts[:, 1:]
     gg = _expand(g)
-    mid = evaluate(gg, 0.5 * (lo + hi))
     tgt, rm, tol = target[:, None], r_min[:, None], ftol[:, None]
-    ok = (hi - lo > 0) & _valid(mid, gg, rm, 1e-12)
-    loop1, loop3 = mid.phi1 > math.pi, mid.phi3 > math.pi
-    m_lo, m_hi = evaluate(gg, lo, loop1, loop3), evaluate(gg, hi, loop1, loop3)
-    f_lo, f_hi = m_lo.length - tgt, m_hi.length - tgt
+    abs_kappa, loop1, loop3 = validity_and_loops(gg, 0.5 * (lo + hi))
+    ok = (hi - lo > 0) & (abs_kappa * rm <= 1.0 + 1e-12)
+    pole = nearest_pole(0.5 * (lo + hi))
+    off_lo, off_hi = lo - pole, hi - pole  # exactly 0 at a straight-line limit
+    m_pts = evaluate(gg, pts)
+    f_lo = _end_lengths(_slice_member(m_pts, slice(None, -1)), gg, loop1, loop3) - tgt
+    f_hi = _end_lengths(_slice_member(m_pts, slice(1, None)), gg, loop1, loop3) - tgt
     fam = np.broadcast_to(np.arange(g.r1.shape[0])[:, None], lo.shape)
-    out = []
-    for k_end, f_end, m_end in ((lo, f_lo, m_lo), (hi, f_hi, m_hi)):
-        hit = ok & (np.abs(f_end) <= tol) & _valid(m_end, gg, rm, 1e-9)
-        out.append((fam[hit], k_end[hit], loop1[hit], loop3[hit]))
+    found = [_keep_good(gg, rm, tol, tgt, ok & (np.abs(f) <= tol), fam, pole, off, loop1, loop3)
+             for off, f in ((off_lo, f_lo), (off_hi, f_hi))]
     # poles: a straight middle running backwards makes l infinite at k = +-pi/2
     pole_hi = ok & np.isinf(f_hi) & np.isfinite(f_lo) & (f_lo < 0)
     pole_lo = ok & np.isinf(f_lo) & np.isfinite(f_hi) & (f_hi < 0)
-    pole = pole_hi | pole_lo
-    if pole.any():
-        idx = np.nonzero(pole)
-        sub = _take2(gg, idx)
-        k_new, f_new = _approach_pole(sub, lo[idx], hi[idx], loop1[idx], loop3[idx], tgt[idx[0], 0], pole_hi[idx])
-        hi_i = np.where(pole_hi[idx], k_new, hi[idx])
-        lo_i = np.where(pole_lo[idx], k_new, lo[idx])
-        fh = np.where(pole_hi[idx], f_new, f_hi[idx])
-        fl = np.where(pole_lo[idx], f_new, f_lo[idx])
-        hi = hi.copy()
-        lo = lo.copy()
-        f_hi = f_hi.copy()
-        f_lo = f_lo.copy()
-        hi[idx], lo[idx], f_hi[idx], f_lo[idx] = hi_i, lo_i, fh, fl
+    if (pole_hi | pole_lo).any():
+        off_lo, off_hi, f_lo, f_hi = off_lo.copy(), off_hi.copy(), f_lo.copy(), f_hi.copy()
+        idx = np.nonzero(pole_hi | pole_lo)
+        new_off, new_f = _approach_pole(_take2(gg, idx), pole[idx], off_lo[idx], off_hi[idx], loop1[idx],
+                                        loop3[idx], tgt[idx[0], 0], pole_hi[idx])
+        at_hi = pole_hi[idx]
+        off_hi[idx], f_hi[idx] = np.where(at_hi, new_off, off_hi[idx]), np.where(at_hi, new_f, f_hi[idx])
+        off_lo[idx], f_lo[idx] = np.where(at_hi, off_lo[idx], new_off), np.where(at_hi, f_lo[idx], new_f)
     bracket = ok & np.isfinite(f_lo) & np.isfinite(f_hi) & (np.sign(f_lo) * np.sign(f_hi) < 0)
-    bracket &= ~(np.abs(f_lo) <= tol) & ~(np.abs(f_hi) <= tol)
+    bracket &= (np.abs(f_lo) > tol) & (np.abs(f_hi) > tol)
     if bracket.any():
         idx = np.nonzero(bracket)
-        sub = _take2(gg, idx)
-        k = _illinois(sub, lo[idx], hi[idx], f_lo[idx], f_hi[idx], loop1[idx], loop3[idx],
-                      tgt[idx[0], 0], tol[idx[0], 0])
-        m = evaluate(sub, k, loop1[idx], loop3[idx])
-        good = (np.abs(m.length - tgt[idx[0], 0]) <= tol[idx[0], 0]) & _valid(m, sub, rm[idx[0], 0], 1e-9)
-        out.append((idx[0][good], k[good], loop1[idx][good], loop3[idx][good]))
-    return tuple(np.concatenate([o[i] for o in out]) for i in range(4))
+        sub, pb, l1b, l3b, tb = _take2(gg, idx), pole[idx], loop1[idx], loop3[idx], tgt[idx[0], 0]
+        row, a, b, fa, fb = _subdivide(sub, pb, off_lo[idx], off_hi[idx], f_lo[idx], f_hi[idx], l1b, l3b, tb)
+        sub = sub.take(row)
+        off = _illinois(sub, pb[row], a, b, fa, fb, l1b[row], l3b[row], tb[row], tol[idx[0], 0][row])
+        every = np.ones((row.size, 1), dtype=bool)
+        found.append(_keep_good(_expand(sub), rm[idx[0]][row], tol[idx[0]][row], tb[row][:, None], every,
+                                idx[0][row][:, None], pb[row][:, None], off[:, None], l1b[row][:, None],
+                                l3b[row][:, None]))
+    return Solutions.concatenate(found)
+
+
+def _keep_good(gg, rm, tol, tgt, hit, fam, pole, off, loop1, loop3) -> Solutions:
+    """The ``hit`` entries that are true solutions: length within tol, |r2| >= r_min, well formed."""
+    rows = np.nonzero(hit)
+    if rows[0].size == 0:
+        return Solutions(*(np.empty(0, dtype=d) for d in (int, float, float, bool, bool)))
+    sub = _take2(gg, rows)
+    m = evaluate(sub, pole[hit], loop1[hit], loop3[hit], off[hit])
+    ftol = tol[rows[0], 0]
+    good = (np.abs(m.length - tgt[rows[0], 0]) <= ftol) & _valid(m, sub, rm[rows[0], 0], 1e-9)
+    good &= _well_formed(m, sub, ftol)
+    return Solutions(fam[hit][good], pole[hit][good], off[hit][good], loop1[hit][good], loop3[hit][good])
+
+
+def _slice_member(m: FamilyMember, cols: slice) -> FamilyMember:
+    return FamilyMember(**{f: getattr(m, f)[:, cols] for f in m.__dataclass_fields__})
 
 
 def _expand(g: FamilyGeometry) -> FamilyGeometry:
@@ -204,16 +278,13 @@ def _families(start: Pose, goal: Pose, r1: Sequence[float], r3: Sequence[float])
 
 def _family_paths(start: Pose, goal: Pose, length: float, r_min: float, r1: Sequence[float],
                   r3: Sequence[float], grid: int = GRID_POINTS) -> list[Trajectory]:
-    """Valid paths of length ``length`` in the families (r1[i], r3[i])."""
+    """Valid paths of length ``length`` in the families (r1[i], r3[i]); grids above the default add near-pole cuts."""
     g = _families(start, goal, r1, r3)
     ftol = LENGTH_TOL * problem_scale(start, goal, length, r_min)
-    fam, ks, l1s, l3s = solve_families(g, length, r_min, ftol, grid)
-    paths = []
-    for f, k, loop1, loop3 in zip(fam, ks, l1s, l3s):
-        gi = g.take(np.array(f))
-        m = evaluate(gi, np.array(k), bool(loop1), bool(loop3))
-        paths.append(member_trajectory(gi, m, r_min, length))
-    return paths
+    found = solve_families(g, length, r_min, ftol, grid, near_poles=grid > GRID_POINTS)
+    sub = g.take(found.family)
+    m = evaluate(sub, found.pole, found.loop1, found.loop3, found.offset)
+    return [member_trajectory(sub.take(i), member_at(m, i), r_min, length) for i in range(found.family.size)]
 
 
 def _dubins_paths(start: Pose, goal: Pose, length: float, r_min: float) -> list[Trajectory]:
@@ -223,15 +294,16 @@ def _dubins_paths(start: Pose, goal: Pose, length: float, r_min: float) -> list[
 
 
 def _coincident_paths(start: Pose, length: float, r_min: float) -> list[Trajectory]:
-    """A = B: the empty path (length 0) or one full loop of radius length / 2pi."""
-    if length == 0.0:
-        return [Trajectory("", (), start, start, 0.0, 0.0, r_min, r_min, math.inf, r_min, math.nan, ())]
-    radius = length / TWO_PI
+    """A = B: the empty path (length 0) or one full loop of radius length / 2pi >= r_min."""
+    tol = LENGTH_TOL * problem_scale(start, start, length, r_min)
+    if length <= tol:
+        return [Trajectory("", (), start, start, 0.0, length, r_min, r_min, math.inf, r_min, math.nan, ())]
+    radius = max(length / TWO_PI, r_min)
     paths = []
     for sign in (1.0, -1.0):
         center = arc_segment(start, sign * radius, 0.0).center
-        seg = Segment(sign * radius, center, start, start, TWO_PI, length)
-        paths.append(Trajectory(seg.letter, (seg,), start, start, length, length, r_min, sign * radius,
+        seg = Segment(sign * radius, center, start, start, TWO_PI, TWO_PI * radius)
+        paths.append(Trajectory(seg.letter, (seg,), start, start, seg.length, length, r_min, sign * radius,
                                 math.inf, sign * radius, math.nan, ()))
     return paths
 
@@ -252,13 +324,34 @@ def _dedupe(paths: list[Trajectory]) -> list[Trajectory]:
 
 
 def _paper_key(p: Trajectory) -> tuple:
+    """Paper objective of a built path: (changeovers, peak curvature, curvature jump)."""
     peak = max((abs(s.curvature) for s in p.segments), default=0.0)
-    return (len(p.changeover_points), round(peak, 12), round(p.max_curvature_jump, 12), p.word, p.r1, p.r3,
-            0.0 if math.isnan(p.k) else p.k)
+    return (len(p.changeover_points), round(peak, 12), round(p.max_curvature_jump, 12))
 
 
 def _smooth_key(p: Trajectory) -> tuple:
     return (-round(p.min_abs_radius, 9), round(p.max_curvature_jump, 12)) + _paper_key(p)
+
+
+def member_keys(g: FamilyGeometry, m: FamilyMember) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Paper objective of members, vectorised: changeovers, peak |curvature| (1/m), largest jump (1/m)."""
+    present = [m.len1 > 0.0, m.len2 > 0.0, m.len3 > 0.0]
+    kappa2 = np.where(m.phi2 == 0.0, 0.0, m.kappa2)
+    kappas = [1.0 / g.r1, kappa2, 1.0 / g.r3]
+    zero = np.zeros(np.shape(m.length))
+    changeovers, jump, peak = zero.copy(), zero.copy(), zero.copy()
+    joins = (
+        (0, 1, present[0] & present[1]),
+        (1, 2, present[1] & present[2]),
+        (0, 2, present[0] & present[2] & ~present[1]),  # empty middle: first and last arcs meet
+    )
+    for i, j, adjacent in joins:
+        differ = adjacent & (kappas[i] != kappas[j])
+        changeovers += differ
+        jump = np.maximum(jump, np.where(differ, np.abs(kappas[i] - kappas[j]), 0.0))
+    for i in range(3):
+        peak = np.maximum(peak, np.where(present[i], np.abs(kappas[i]), 0.0))
+    return changeovers, np.round(peak, 12), np.round(jump, 12)
 
 
 def _reachability_or_raise(start: Pose, goal: Pose, length: float, r_min: float) -> Reachability:
@@ -266,6 +359,91 @@ def _reachability_or_raise(start: Pose, goal: Pose, length: float, r_min: float)
     if not reach.contains(length):
         raise UnreachableLengthError(length, reach.intervals)
     return reach
+
+
+def _terminal_families(starts: np.ndarray, goals: np.ndarray, r_mins: np.ndarray) -> FamilyGeometry:
+    """The four families (r1, r3) = (+-r_min, +-r_min) of every query: 4N families, query-major."""
+    signs = np.array(SIGN_PAIRS)
+    r1 = (r_mins[:, None] * signs[None, :, 0]).ravel()
+    r3 = (r_mins[:, None] * signs[None, :, 1]).ravel()
+    return family_geometry(np.repeat(starts, 4, axis=0), np.repeat(goals, 4, axis=0), r1, r3)
+
+
+def _best_family_members(starts, goals, lengths, r_mins, grid: int) -> dict[int, Trajectory]:
+    """Best (paper objective) member of the +-r_min families for each query that has one."""
+    n = len(lengths)
+    g = _terminal_families(starts, goals, r_mins)
+    scale = np.maximum.reduce([np.ones(n), np.hypot(*(goals[:, :2] - starts[:, :2]).T), lengths, r_mins])
+    found = solve_families(g, np.repeat(lengths, 4), np.repeat(r_mins, 4), np.repeat(LENGTH_TOL * scale, 4), grid,
+                           near_poles=grid > GRID_POINTS)
+    if found.family.size == 0:
+        return {}
+    fam = found.family
+    sub = g.take(fam)
+    m = evaluate(sub, found.pole, found.loop1, found.loop3, found.offset)
+    changeovers, peak, jump = member_keys(sub, m)
+    query = fam // 4
+    order = np.lexsort((m.k, fam, jump, peak, changeovers, query))
+    first = order[np.r_[True, query[order][1:] != query[order][:-1]]]
+    return {int(query[i]): member_trajectory(sub.take(i), member_at(m, i), float(r_mins[query[i]]),
+                                            float(lengths[query[i]])) for i in first}
+
+
+def _paper_choice(start: Pose, goal: Pose, length: float, r_min: float, family_best: Trajectory | None):
+    """Pick between the best family member and exactly matching Dubins paths (ties: family)."""
+    pool = [] if family_best is None else [family_best]
+    pool += _dubins_paths(start, goal, length, r_min)
+    if not pool:
+        return None
+    return min(pool, key=_paper_key)  # min is stable: the family member wins ties
+
+
+def _dubins_length_match(starts, goals, lengths, r_mins) -> np.ndarray:
+    """Which queries have a Dubins candidate of (nearly) the desired length (vectorised prefilter)."""
+    totals = candidate_segment_lengths(starts, goals, r_mins).sum(axis=1)  # (8, N)
+    scale = np.maximum.reduce([np.ones(len(lengths)), np.hypot(*(goals[:, :2] - starts[:, :2]).T), lengths, r_mins])
+    return (np.abs(totals - lengths) <= 1e3 * LENGTH_TOL * scale).any(axis=0)
+
+
+def solve_queries(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_mins: np.ndarray
+                  ) -> list[Trajectory | None]:
+    """Paper-objective paths for N validated, reachable queries (``None`` where none found)."""
+    n = len(lengths)
+    out: list[Trajectory | None] = [None] * n
+    coincident = [_is_coincident(Pose(*starts[i]), Pose(*goals[i]), float(r_mins[i])) for i in range(n)]
+    regular = np.array([i for i in range(n) if not coincident[i]], dtype=int)
+    for i in range(n):
+        if coincident[i]:
+            out[i] = min(_coincident_paths(Pose(*starts[i]), float(lengths[i]), float(r_mins[i])), key=_paper_key)
+    todo = regular
+    dubins_match = _dubins_length_match(starts, goals, lengths, r_mins)
+    for grid in (GRID_POINTS, 16 * GRID_POINTS):
+        if todo.size == 0:
+            break
+        best = _best_family_members(starts[todo], goals[todo], lengths[todo], r_mins[todo], grid)
+        for j, i in enumerate(todo):
+            if dubins_match[i]:
+                out[i] = _paper_choice(Pose(*starts[i]), Pose(*goals[i]), float(lengths[i]), float(r_mins[i]),
+                                       best.get(j))
+            else:
+                out[i] = best.get(j)
+        todo = np.array([i for i in todo if out[i] is None], dtype=int)
+    for i in todo:  # last resort: terminal radii above r_min, then poses equal to within tolerance
+        a, b, L, r = Pose(*starts[i]), Pose(*goals[i]), float(lengths[i]), float(r_mins[i])
+        paths = _varied_radius_paths(a, b, L, r) or _nearly_coincident_paths(a, b, L, r)
+        out[i] = min(paths, key=_paper_key) if paths else None
+    return out
+
+
+def _nearly_coincident_paths(start: Pose, goal: Pose, length: float, r_min: float) -> list[Trajectory]:
+    """Start and goal equal to within 5e-10 of the scale: the k-parametrisation is chaotic there
+    (d(o1, o3) ~ 1e-10), but the coincident paths end within the length tolerance of the goal."""
+    scale = problem_scale(start, goal, length, r_min)
+    close = math.dist(start[:2], goal[:2]) <= 5 * LENGTH_TOL * scale
+    aligned = abs(math.remainder(goal.theta - start.theta, TWO_PI)) <= 5 * LENGTH_TOL * scale / r_min
+    if not (close and aligned) or 0.0 < length < TWO_PI * r_min * (1 - LENGTH_TOL):
+        return []
+    return [dataclasses.replace(p, goal=goal) for p in _coincident_paths(start, length, r_min)]
 
 
 def _paper_candidates(start: Pose, goal: Pose, length: float, r_min: float) -> list[Trajectory]:
@@ -276,6 +454,8 @@ def _paper_candidates(start: Pose, goal: Pose, length: float, r_min: float) -> l
     paths = _dubins_paths(start, goal, length, r_min) + _family_paths(start, goal, length, r_min, r1, r3)
     if not paths:
         paths = _family_paths(start, goal, length, r_min, r1, r3, grid=16 * GRID_POINTS)
+    if not paths:
+        paths = _varied_radius_paths(start, goal, length, r_min) or _nearly_coincident_paths(start, goal, length, r_min)
     return _dedupe(paths)
 
 
@@ -284,18 +464,23 @@ def _radius_grid(start: Pose, goal: Pose, length: float, r_min: float, count: in
     return r_min * np.geomspace(1.0, top / r_min, count)
 
 
-def _smoothest_candidates(start: Pose, goal: Pose, length: float, r_min: float) -> list[Trajectory]:
-    paths = _paper_candidates(start, goal, length, r_min)
-    if _is_coincident(start, goal, r_min):
-        return paths
-    radii = _radius_grid(start, goal, length, r_min, 9)
+def _varied_radius_paths(start: Pose, goal: Pose, length: float, r_min: float, count: int = 9) -> list[Trajectory]:
+    """Members with |r1|, |r3| on a geometric grid from r_min up (paper: variation of r1 and r3)."""
+    radii = _radius_grid(start, goal, length, r_min, count)
     r1, r3 = [], []
     for s1, s3 in SIGN_PAIRS:
         for m1 in radii:
             for m3 in radii:
                 r1.append(s1 * m1)
                 r3.append(s3 * m3)
-    paths += _family_paths(start, goal, length, r_min, r1, r3, grid=24)
+    return _family_paths(start, goal, length, r_min, r1, r3, grid=24)
+
+
+def _smoothest_candidates(start: Pose, goal: Pose, length: float, r_min: float) -> list[Trajectory]:
+    paths = _paper_candidates(start, goal, length, r_min)
+    if _is_coincident(start, goal, r_min):
+        return paths
+    paths += _varied_radius_paths(start, goal, length, r_min)
     if paths:
         best = min(paths, key=_smooth_key)
         paths += _refine_smoothest(start, goal, length, r_min, best)
@@ -343,7 +528,7 @@ def plan_all(start: object, goal: object, length: float, r_min: float = 1.0,
     a, b, L, r = _validate(start, goal, length, r_min, objective)
     _reachability_or_raise(a, b, L, r)
     if objective == "paper":
-        paths = sorted(_paper_candidates(a, b, L, r), key=_paper_key)
+        paths = sorted(_paper_candidates(a, b, L, r), key=_paper_key)  # stable: keeps search order on ties
     else:
         paths = sorted(_smoothest_candidates(a, b, L, r), key=_smooth_key)
     if not paths:
@@ -361,7 +546,14 @@ def plan(start: object, goal: object, length: float, r_min: float = 1.0, objecti
     smallest curvature jump).  At most three segments, G1 joins, every
     |radius| >= r_min.
     """
-    return plan_all(start, goal, length, r_min, objective)[0]
+    if objective != "paper":
+        return plan_all(start, goal, length, r_min, objective)[0]
+    a, b, L, r = _validate(start, goal, length, r_min, objective)
+    _reachability_or_raise(a, b, L, r)
+    (best,) = solve_queries(np.array([a]), np.array([b]), np.array([L]), np.array([r]))
+    if best is None:
+        raise PlanningFailure(f"no CCC path of length {L!r} found from {a} to {b} (r_min {r}) although reachable")
+    return best
 
 
-__all__ = ["OBJECTIVES", "plan", "plan_all", "problem_scale", "solve_families"]
+__all__ = ["OBJECTIVES", "member_keys", "plan", "plan_all", "problem_scale", "solve_families", "solve_queries"]

@@ -1,0 +1,99 @@
+"""Batch solving: many (start, goal, length, r_min) queries at once.
+
+The reachable sets come from the vectorised Chen et al. computation
+(:func:`ccc_planner.reachability.reachable_intervals`) and the paths from one
+vectorised search over the four terminal-circle families of every query
+(:func:`ccc_planner.solver.solve_queries`), which is the very code
+:func:`ccc_planner.solver.plan` runs for a single query -- so a batch gives
+the same paths as planning each query alone.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+
+import numpy as np
+
+from .errors import CCCPlannerError, InvalidInputError, PlanningFailure, UnreachableLengthError
+from .geometry import Trajectory
+from .reachability import reachable_intervals
+from .solver import _validate, plan, problem_scale, solve_queries
+
+BatchResult = Trajectory | CCCPlannerError
+
+
+def _parse(request: Mapping) -> tuple:
+    if not isinstance(request, Mapping):
+        raise InvalidInputError("request", request, "must be a mapping with start, goal, length")
+    missing = [key for key in ("start", "goal", "length") if key not in request]
+    if missing:
+        raise InvalidInputError("request", dict(request), f"missing {', '.join(missing)}")
+    return _validate(request["start"], request["goal"], request["length"], request.get("r_min", 1.0),
+                     request.get("objective", "paper"))
+
+
+def _intervals(l_m: float, l1: float, l2: float, has_gap: bool, coincident: bool, r_min: float):
+    if coincident:
+        return ((0.0, 0.0), (2 * math.pi * r_min, math.inf))
+    return ((l_m, l1), (l2, math.inf)) if has_gap else ((l_m, math.inf),)
+
+
+def _contains(intervals, length: float, tol: float) -> bool:
+    return any(lo - tol <= length <= hi + tol for lo, hi in intervals)
+
+
+def plan_batch(requests: Iterable[Mapping]) -> list[BatchResult]:
+    """Plan every request; each result is a Trajectory or the error for that request.
+
+    A request is a mapping ``{"start": [x, y, th], "goal": [x, y, th],
+    "length": L, "r_min": R (default 1), "objective": "paper" (default) |
+    "smoothest"}`` in metres and radians.  Bad or unreachable requests give
+    an :class:`InvalidInputError` / :class:`UnreachableLengthError` in their
+    slot; the batch itself never raises for one bad request.
+    """
+    requests = list(requests)
+    results: list[BatchResult | None] = [None] * len(requests)
+    parsed = {}
+    for i, request in enumerate(requests):
+        try:
+            parsed[i] = _parse(request)
+        except CCCPlannerError as error:
+            results[i] = error
+    paper = [i for i, p in parsed.items() if requests[i].get("objective", "paper") == "paper"]
+    for i in parsed.keys() - set(paper):
+        results[i] = _plan_one(*parsed[i], objective=requests[i]["objective"])
+    if paper:
+        _plan_paper(paper, parsed, results)
+    return results  # type: ignore[return-value]
+
+
+def _plan_one(start, goal, length, r_min, objective: str) -> BatchResult:
+    try:
+        return plan(start, goal, length, r_min, objective)
+    except CCCPlannerError as error:
+        return error
+
+
+def _plan_paper(indices: list[int], parsed: dict, results: list) -> None:
+    starts = np.array([parsed[i][0] for i in indices], dtype=float)
+    goals = np.array([parsed[i][1] for i in indices], dtype=float)
+    lengths = np.array([parsed[i][2] for i in indices], dtype=float)
+    r_mins = np.array([parsed[i][3] for i in indices], dtype=float)
+    reach = reachable_intervals(starts, goals, r_mins)
+    keep = []
+    for j, i in enumerate(indices):
+        intervals = _intervals(reach.l_m[j], reach.l1[j], reach.l2[j], bool(reach.has_gap[j]),
+                               bool(reach.class_code[j] == 0), r_mins[j])
+        tol = 1e-9 * max(1.0, lengths[j], r_mins[j])
+        if _contains(intervals, lengths[j], tol):
+            keep.append(j)
+        else:
+            results[i] = UnreachableLengthError(lengths[j], intervals)
+    keep_arr = np.array(keep, dtype=int)
+    paths = solve_queries(starts[keep_arr], goals[keep_arr], lengths[keep_arr], r_mins[keep_arr])
+    for j, path in zip(keep_arr, paths):
+        i = indices[j]
+        scale = problem_scale(parsed[i][0], parsed[i][1], lengths[j], r_mins[j])
+        results[i] = path if path is not None else PlanningFailure(
+            f"no CCC path of length {lengths[j]!r} found (scale {scale:.3g} m) although reachable")

@@ -1,0 +1,425 @@
+"""Dubins shortest paths between two oriented points (Dubins 1957; paper Section 2).
+
+The shortest curvature-bounded path with minimum turning radius ``r_min``
+(metres) between two poses is one of the six words ``LSL, RSR, LSR, RSL`` (CSC)
+or ``LRL, RLR`` (CCC), every arc having radius ``r_min``. Each CCC word has two
+solutions: the middle circle (tangent to both terminal circles) sits on either
+side of the line through the terminal circle centres. Chen et al.'s ``l1`` uses
+the shorter of the two ("short" variant), ``l2`` the longer ("long").
+
+The construction is geometric, on the circle centres of the paper's Section 2
+(``turning_center``), in coordinates relative to the start position so results
+are invariant under translation. Degenerate cases are handled on purpose:
+
+* arc angles within ``ANGLE_SNAP`` of 0 or ``2*pi`` are 0 (no needless loop), so
+  a goal on the start's turning circle is one arc and a goal straight ahead is
+  one straight;
+* terminal circles that coincide (centre distance <= ``LENGTH_SNAP * scale``)
+  give a straight of length 0 and the whole turn on the last arc;
+* tangency conditions (``D >= 2 r`` for LSR/RSL, ``D <= 4 r`` for CCC) are
+  tested with a relative slack ``EXIST_SLACK`` and the square roots clipped
+  at 0, so values that should be 0 but come out ``-1e-16`` do not remove a word.
+
+``scale`` is ``max(r_min, |b - a|)`` in metres throughout.
+
+Public API: ``DubinsPath``, ``dubins_candidates``, ``shortest_path`` (scalar) and
+``candidate_segment_lengths``, ``shortest_lengths``, ``shortest_words``
+(vectorised, pure numpy, same formulas as the scalar version).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from .errors import InvalidInputError
+from .geometry import (
+    ANGLE_SNAP,
+    TWO_PI,
+    Pose,
+    Segment,
+    Trajectory,
+    arc_segment,
+    as_pose,
+    heading_on_circle,
+    positive_finite,
+    straight_segment,
+    turning_center,
+    unsigned_angle,
+)
+
+#: The six Dubins words, in the order used for tie-breaking and word indices.
+WORDS: tuple[str, ...] = ("LSL", "RSR", "LSR", "RSL", "LRL", "RLR")
+#: Candidate names of the vectorised API (both CCC solutions of each word).
+CANDIDATE_NAMES: tuple[str, ...] = ("LSL", "RSR", "LSR", "RSL", "LRL_short", "LRL_long", "RLR_short", "RLR_long")
+#: Lengths (relative to scale) below this are exact zeros (coincident circle centres, null straights).
+LENGTH_SNAP = 1e-12
+#: Relative slack on the tangency conditions D >= 2 r (inner tangents) and D <= 4 r (CCC).
+EXIST_SLACK = 1e-12
+#: Candidates within this (relative to scale) of the minimum tie; the first in ``WORDS`` order wins.
+TIE_TOL = 1e-12
+
+_TURN_SIGN = {"L": 1.0, "R": -1.0}
+
+
+@dataclass(frozen=True)
+class DubinsPath:
+    """One Dubins candidate path ``C S C`` or ``C C C`` with all arcs of radius ``r_min``.
+
+    Attributes:
+        word: e.g. ``"LSL"`` or ``"LRL"`` (always three letters).
+        segment_lengths: lengths in metres of the three pieces (0 for an empty piece).
+        r_min: turning radius in metres.
+        start, goal: the poses joined (metres, radians).
+        variant: ``""`` for CSC, ``"short"`` / ``"long"`` for the two CCC solutions.
+    """
+
+    word: str
+    segment_lengths: tuple[float, float, float]
+    r_min: float
+    start: Pose
+    goal: Pose
+    variant: str = ""
+
+    @property
+    def length(self) -> float:
+        """Total length in metres."""
+        return math.fsum(self.segment_lengths)
+
+    @property
+    def eta(self) -> float:
+        """Angle (radians) of the first arc."""
+        return self.segment_lengths[0] / self.r_min
+
+    @property
+    def zeta(self) -> float:
+        """Angle (radians) of the last arc."""
+        return self.segment_lengths[2] / self.r_min
+
+    @property
+    def middle_length(self) -> float:
+        """Length in metres of the middle piece: the straight ``d`` (CSC) or the middle arc (CCC)."""
+        return self.segment_lengths[1]
+
+    @property
+    def is_csc(self) -> bool:
+        """True for a Circle-Straight-Circle word."""
+        return self.word[1] == "S"
+
+    def _signed_radius(self, letter: str) -> float | None:
+        return None if letter == "S" else _TURN_SIGN[letter] * self.r_min
+
+    def segments(self) -> tuple[Segment, ...]:
+        """The non-empty pieces, built from ``start`` (a degenerate LSL with zero arcs is one ``S``)."""
+        pieces = []
+        pose = self.start
+        for letter, length in zip(self.word, self.segment_lengths):
+            if length <= 0.0:
+                continue
+            radius = self._signed_radius(letter)
+            if radius is None:
+                seg = straight_segment(pose, length)
+            else:
+                seg = arc_segment(pose, radius, length / self.r_min)
+            pieces.append(seg)
+            pose = seg.end
+        return tuple(pieces)
+
+    def to_trajectory(self, desired_length: float | None = None) -> Trajectory:
+        """This path as a ``Trajectory`` (``desired_length`` defaults to its own length, metres)."""
+        segs = self.segments()
+        middle = self._signed_radius(self.word[1])
+        changeovers = tuple(
+            (a.end.x, a.end.y) for a, b in zip(segs, segs[1:]) if a.curvature != b.curvature
+        )
+        return Trajectory(
+            word="".join(s.letter for s in segs),
+            segments=segs,
+            start=self.start,
+            goal=self.goal,
+            length=math.fsum(s.length for s in segs),
+            desired_length=self.length if desired_length is None else float(desired_length),
+            r_min=self.r_min,
+            r1=_TURN_SIGN[self.word[0]] * self.r_min,
+            r2=math.inf if middle is None else middle,
+            r3=_TURN_SIGN[self.word[2]] * self.r_min,
+            k=math.nan,
+            changeover_points=changeovers,
+        )
+
+
+# ----------------------------------------------------------------------------------------------
+# scalar construction
+
+
+def _local_poses(start: Pose, goal: Pose) -> tuple[Pose, Pose]:
+    """Both poses with the start position moved to the origin (headings unchanged)."""
+    return Pose(0.0, 0.0, start.theta), Pose(goal.x - start.x, goal.y - start.y, goal.theta)
+
+
+def _centre_vector(a: Pose, b: Pose, r1: float, r3: float) -> tuple[tuple[float, float], tuple[float, float], float]:
+    c1 = turning_center(a, r1)
+    c3 = turning_center(b, r3)
+    return c1, c3, math.hypot(c3[0] - c1[0], c3[1] - c1[1])
+
+
+def _csc_lengths(word: str, a: Pose, b: Pose, r: float, scale: float) -> tuple[float, float, float] | None:
+    """Piece lengths (metres) of the CSC word, or ``None`` if it does not exist.
+
+    The straight leaves circle 1 with heading ``phi``; with ``n(phi)`` the left
+    normal, ``c3 - c1 = d u(phi) + (s3 - s1) r n(phi)``.
+    """
+    s1, s3 = _TURN_SIGN[word[0]], _TURN_SIGN[word[2]]
+    c1, c3, dist = _centre_vector(a, b, s1 * r, s3 * r)
+    vx, vy = c3[0] - c1[0], c3[1] - c1[1]
+    if s1 == s3:
+        if dist <= LENGTH_SNAP * scale:
+            straight, phi = 0.0, a.theta
+        else:
+            straight, phi = dist, math.atan2(vy, vx)
+    else:
+        if dist < 2.0 * r * (1.0 - EXIST_SLACK):
+            return None
+        straight = math.sqrt(max(dist * dist - 4.0 * r * r, 0.0))
+        phi = math.atan2(vy, vx) - math.atan2(2.0 * s3 * r, straight)
+        if straight <= LENGTH_SNAP * scale:
+            straight = 0.0
+    eta = unsigned_angle(s1 * (phi - a.theta))
+    zeta = unsigned_angle(s3 * (b.theta - phi))
+    return eta * r, straight, zeta * r
+
+
+def _ccc_lengths(word: str, a: Pose, b: Pose, r: float, scale: float) -> list[tuple[float, float, float]]:
+    """Piece lengths (metres) of both CCC solutions, shorter first; ``[]`` if the word does not exist.
+
+    The middle centre is at distance ``2 r`` from both terminal centres (circle
+    intersection); coincident terminal circles leave it undetermined and the
+    word is reported as not existing.
+    """
+    s = _TURN_SIGN[word[0]]
+    c1, c3, dist = _centre_vector(a, b, s * r, s * r)
+    if dist <= LENGTH_SNAP * scale or dist > 4.0 * r * (1.0 + EXIST_SLACK):
+        return []
+    vx, vy = (c3[0] - c1[0]) / dist, (c3[1] - c1[1]) / dist
+    height = math.sqrt(max(4.0 * r * r - 0.25 * dist * dist, 0.0))
+    mx, my = 0.5 * (c1[0] + c3[0]), 0.5 * (c1[1] + c3[1])
+    solutions = []
+    for side in (1.0, -1.0):
+        c2 = (mx - side * height * vy, my + side * height * vx)
+        t1 = (0.5 * (c1[0] + c2[0]), 0.5 * (c1[1] + c2[1]))
+        t3 = (0.5 * (c3[0] + c2[0]), 0.5 * (c3[1] + c2[1]))
+        th1 = heading_on_circle(c1, s * r, t1)
+        th3 = heading_on_circle(c3, s * r, t3)
+        eta = unsigned_angle(s * (th1 - a.theta))
+        mu = unsigned_angle(-s * (th3 - th1))
+        zeta = unsigned_angle(s * (b.theta - th3))
+        solutions.append((eta * r, mu * r, zeta * r))
+    solutions.sort(key=math.fsum)  # stable: side +1 first on a tie
+    return solutions
+
+
+def _validated(start: object, goal: object, r_min: object) -> tuple[Pose, Pose, float]:
+    return as_pose(start, "start"), as_pose(goal, "goal"), positive_finite(r_min, "r_min")
+
+
+def _scale(start: Pose, goal: Pose, r_min: float) -> float:
+    return max(r_min, math.hypot(goal.x - start.x, goal.y - start.y))
+
+
+def dubins_candidates(start: Pose, goal: Pose, r_min: float) -> list[DubinsPath]:
+    """Every Dubins candidate that exists, in ``WORDS`` order (CCC: short then long solution).
+
+    Args:
+        start, goal: poses ``(x m, y m, heading rad)``; any positions.
+        r_min: minimum turning radius in metres (> 0).
+
+    Raises:
+        InvalidInputError: a NaN / infinite coordinate or ``r_min <= 0``.
+    """
+    start, goal, r_min = _validated(start, goal, r_min)
+    a, b = _local_poses(start, goal)
+    scale = _scale(start, goal, r_min)
+    out = []
+    for word in WORDS:
+        if word[1] == "S":
+            lengths = _csc_lengths(word, a, b, r_min, scale)
+            if lengths is not None:
+                out.append(DubinsPath(word, lengths, r_min, start, goal))
+        else:
+            for variant, lengths in zip(("short", "long"), _ccc_lengths(word, a, b, r_min, scale)):
+                out.append(DubinsPath(word, lengths, r_min, start, goal, variant))
+    return out
+
+
+def shortest_path(start: Pose, goal: Pose, r_min: float) -> DubinsPath:
+    """The Dubins shortest path (metres). Ties within ``TIE_TOL * scale`` go to the first in ``WORDS`` order."""
+    start, goal, r_min = _validated(start, goal, r_min)
+    candidates = dubins_candidates(start, goal, r_min)
+    best = min(c.length for c in candidates)
+    tol = TIE_TOL * _scale(start, goal, r_min)
+    return next(c for c in candidates if c.length <= best + tol)
+
+
+# ----------------------------------------------------------------------------------------------
+# vectorised construction (pure numpy; mirrors the scalar functions above)
+
+
+def _unsigned_angle_np(angle: np.ndarray) -> np.ndarray:
+    a = angle - TWO_PI * np.floor(angle * (1.0 / TWO_PI))  # faster than np.mod; same to round-off
+    a[(a >= TWO_PI - ANGLE_SNAP) | (a < ANGLE_SNAP)] = 0.0
+    return a
+
+
+def _heading_on_circle_np(cx, cy, signed_radius, px, py):
+    return np.arctan2((px - cx) / signed_radius, -(py - cy) / signed_radius)
+
+
+def _validated_arrays(starts: object, goals: object, r_min: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    arrays = []
+    for name, value in (("starts", starts), ("goals", goals)):
+        arr = np.asarray(value, dtype=float)
+        if arr.ndim != 2 or arr.shape[1] != 3:
+            raise InvalidInputError(name, value, f"must have shape (N, 3), got {arr.shape}")
+        bad = np.flatnonzero(~np.isfinite(arr).all(axis=1))
+        if bad.size:
+            raise InvalidInputError(f"{name}[{bad[0]}]", arr[bad[0]].tolist(), "every coordinate must be finite")
+        arrays.append(arr)
+    p, q = arrays
+    if p.shape != q.shape:
+        raise InvalidInputError("goals", goals, f"shape {q.shape} differs from starts' {p.shape}")
+    radii = np.broadcast_to(np.asarray(r_min, dtype=float), (p.shape[0],)) if np.ndim(r_min) == 0 else None
+    if radii is None:
+        radii = np.asarray(r_min, dtype=float)
+        if radii.shape != (p.shape[0],):
+            raise InvalidInputError("r_min", r_min, f"must be a scalar or shape ({p.shape[0]},)")
+    bad = np.flatnonzero(~(np.isfinite(radii) & (radii > 0.0)))
+    if bad.size:
+        raise InvalidInputError("r_min" if np.ndim(r_min) == 0 else f"r_min[{bad[0]}]", radii[bad[0]].item(),
+                                "must be finite and > 0")
+    return p, q, radii
+
+
+class _LocalPairs(NamedTuple):
+    """Pairs with the start position at the origin, and the left normals of both headings (precomputed)."""
+
+    ath: np.ndarray
+    bth: np.ndarray
+    bx: np.ndarray
+    by: np.ndarray
+    na: tuple[np.ndarray, np.ndarray]
+    nb: tuple[np.ndarray, np.ndarray]
+
+    def centres(self, r1: np.ndarray, r3: np.ndarray):
+        """Turning centres (metres) of signed radii ``r1`` at the start and ``r3`` at the goal."""
+        return r1 * self.na[0], r1 * self.na[1], self.bx + r3 * self.nb[0], self.by + r3 * self.nb[1]
+
+
+def _csc_np(word, local, r, scale):
+    """Piece lengths (3, N) of a CSC word, nan where it does not exist."""
+    ath, bth = local.ath, local.bth
+    s1, s3 = _TURN_SIGN[word[0]], _TURN_SIGN[word[2]]
+    c1x, c1y, c3x, c3y = local.centres(s1 * r, s3 * r)
+    vx, vy = c3x - c1x, c3y - c1y
+    dist = np.hypot(vx, vy)
+    exists = np.ones_like(dist, dtype=bool)
+    if s1 == s3:
+        coincident = dist <= LENGTH_SNAP * scale
+        straight = np.where(coincident, 0.0, dist)
+        phi = np.where(coincident, ath, np.arctan2(vy, vx))
+    else:
+        exists = dist >= 2.0 * r * (1.0 - EXIST_SLACK)
+        straight = np.sqrt(np.maximum(dist * dist - 4.0 * r * r, 0.0))
+        phi = np.arctan2(vy, vx) - np.arctan2(2.0 * s3 * r, straight)
+        straight = np.where(straight <= LENGTH_SNAP * scale, 0.0, straight)
+    eta = _unsigned_angle_np(s1 * (phi - ath)) * r
+    zeta = _unsigned_angle_np(s3 * (bth - phi)) * r
+    out = np.stack([eta, straight, zeta])
+    out[:, ~exists] = np.nan
+    return out
+
+
+def _ccc_np(word, local, r, scale):
+    """Piece lengths (2, 3, N) of both solutions of a CCC word (shorter first), nan where it does not exist."""
+    ath, bth = local.ath, local.bth
+    s = _TURN_SIGN[word[0]]
+    c1x, c1y, c3x, c3y = local.centres(s * r, s * r)
+    dist = np.hypot(c3x - c1x, c3y - c1y)
+    exists = (dist > LENGTH_SNAP * scale) & (dist <= 4.0 * r * (1.0 + EXIST_SLACK))
+    safe = np.where(exists, dist, 1.0)
+    ux, uy = (c3x - c1x) / safe, (c3y - c1y) / safe
+    height = np.sqrt(np.maximum(4.0 * r * r - 0.25 * dist * dist, 0.0))
+    mx, my = 0.5 * (c1x + c3x), 0.5 * (c1y + c3y)
+    sols = []
+    for side in (1.0, -1.0):
+        c2x, c2y = mx - side * height * uy, my + side * height * ux
+        th1 = _heading_on_circle_np(c1x, c1y, s * r, 0.5 * (c1x + c2x), 0.5 * (c1y + c2y))
+        th3 = _heading_on_circle_np(c3x, c3y, s * r, 0.5 * (c3x + c2x), 0.5 * (c3y + c2y))
+        eta = _unsigned_angle_np(s * (th1 - ath)) * r
+        mu = _unsigned_angle_np(-s * (th3 - th1)) * r
+        zeta = _unsigned_angle_np(s * (bth - th3)) * r
+        sols.append(np.stack([eta, mu, zeta]))
+    first, second = sols
+    swap = second.sum(axis=0) < first.sum(axis=0)
+    short = np.where(swap, second, first)
+    long = np.where(swap, first, second)
+    out = np.stack([short, long])
+    out[:, :, ~exists] = np.nan
+    return out
+
+
+def candidate_segment_lengths(starts: object, goals: object, r_min: object) -> np.ndarray:
+    """Piece lengths of every candidate, shape ``(8, 3, N)`` in metres, ``nan`` where a word does not exist.
+
+    Axis 0 follows ``CANDIDATE_NAMES``; axis 1 is (first arc, middle piece, last arc).
+    ``starts`` and ``goals`` are ``(N, 3)`` arrays of poses; ``r_min`` a scalar or ``(N,)`` (metres).
+    """
+    return _candidate_pieces(*_validated_arrays(starts, goals, r_min))
+
+
+def _scale_np(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
+    return np.maximum(r, np.hypot(q[:, 0] - p[:, 0], q[:, 1] - p[:, 1]))
+
+
+def _candidate_pieces(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """``candidate_segment_lengths`` for validated arrays."""
+    ath, bth = p[:, 2], q[:, 2]
+    normal_a, normal_b = (-np.sin(ath), np.cos(ath)), (-np.sin(bth), np.cos(bth))
+    local = _LocalPairs(ath, bth, q[:, 0] - p[:, 0], q[:, 1] - p[:, 1], normal_a, normal_b)
+    scale = _scale_np(p, q, r)
+    parts = [_csc_np(w, local, r, scale)[None] for w in WORDS[:4]]
+    parts += [_ccc_np(w, local, r, scale) for w in WORDS[4:]]
+    return np.concatenate(parts, axis=0)
+
+
+def _pick_shortest(totals: np.ndarray, scale: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Index into ``CANDIDATE_NAMES`` of the shortest candidate (first within the tie tolerance) and its length."""
+    finite = np.where(np.isnan(totals), np.inf, totals)
+    best = finite.min(axis=0)
+    index = np.argmax(finite <= best + TIE_TOL * scale, axis=0)
+    return index, best
+
+
+_CANDIDATE_WORD_INDEX = np.array([WORDS.index(name[:3]) for name in CANDIDATE_NAMES])
+
+
+def shortest_lengths(starts: object, goals: object, r_min: object, return_words: bool = False):
+    """Dubins shortest lengths in metres for ``N`` pairs (vectorised; agrees with ``shortest_path``).
+
+    Args:
+        starts, goals: ``(N, 3)`` arrays of poses ``(x m, y m, heading rad)``.
+        r_min: turning radius in metres, scalar or ``(N,)``.
+        return_words: also return the ``(N,)`` int array of word indices into ``WORDS``.
+    """
+    p, q, r = _validated_arrays(starts, goals, r_min)
+    index, best = _pick_shortest(_candidate_pieces(p, q, r).sum(axis=1), _scale_np(p, q, r))
+    if return_words:
+        return best, _CANDIDATE_WORD_INDEX[index]
+    return best
+
+
+def shortest_words(starts: object, goals: object, r_min: object) -> np.ndarray:
+    """Word indices into ``WORDS`` of the Dubins shortest paths of ``N`` pairs (vectorised)."""
+    return shortest_lengths(starts, goals, r_min, return_words=True)[1]
