@@ -17,8 +17,8 @@ import numpy as np
 
 from .errors import CCCPlannerError, InvalidInputError, PlanningFailure, UnreachableLengthError
 from .geometry import Trajectory
-from .reachability import reachable_intervals
-from .solver import _validate, plan, problem_scale, solve_queries
+from .reachability import reachable_intervals, snap_length
+from .solver import _as_desired, _validate, plan, problem_scale, solve_queries
 
 BatchResult = Trajectory | CCCPlannerError
 
@@ -82,18 +82,20 @@ def _plan_paper(indices: list[int], parsed: dict, results: list) -> None:
     r_mins = np.array([parsed[i][3] for i in indices], dtype=float)
     reach = reachable_intervals(starts, goals, r_mins)
     keep = []
+    targets = lengths.copy()
     for j, i in enumerate(indices):
         intervals = _intervals(reach.l_m[j], reach.l1[j], reach.l2[j], bool(reach.has_gap[j]),
                                bool(reach.class_code[j] == 0), r_mins[j])
         tol = 1e-9 * max(1.0, lengths[j], r_mins[j])
         if _contains(intervals, lengths[j], tol):
             keep.append(j)
+            targets[j] = snap_length(intervals, lengths[j])
         else:
             results[i] = UnreachableLengthError(lengths[j], intervals)
     keep_arr = np.array(keep, dtype=int)
-    paths = solve_queries(starts[keep_arr], goals[keep_arr], lengths[keep_arr], r_mins[keep_arr])
+    paths = solve_queries(starts[keep_arr], goals[keep_arr], targets[keep_arr], r_mins[keep_arr])
     for j, path in zip(keep_arr, paths):
         i = indices[j]
         scale = problem_scale(parsed[i][0], parsed[i][1], lengths[j], r_mins[j])
-        results[i] = path if path is not None else PlanningFailure(
+        results[i] = _as_desired(path, float(lengths[j])) if path is not None else PlanningFailure(
             f"no CCC path of length {lengths[j]!r} found (scale {scale:.3g} m) although reachable")

@@ -358,7 +358,8 @@ def jump_parameters(g: FamilyGeometry) -> tuple[np.ndarray, np.ndarray]:
         ux, uy = -np.sin(theta), np.cos(theta)
         vx = g.psi * (g.nx * ux + g.ny * uy)
         vy = g.psi * (-g.ny * ux + g.nx * uy)
-        ck = sign_a * (vx * cb - ab) / (cb - ab * vx)
+        with np.errstate(divide="ignore", invalid="ignore"):  # b_bar = 0 rows: masked to nan below
+            ck = sign_a * (vx * cb - ab) / (cb - ab * vx)
         sk = vy * (cb + sign_a * ab * ck) / safe_b
         return np.where(bb > 0.0, wrap_k(np.arctan2(sk, ck)), np.nan)
 

@@ -44,19 +44,14 @@ from .dubins import (
     _scale_np,
     _validated_arrays,
     dubins_candidates,
-    shortest_path,
 )
-from .geometry import TWO_PI, Pose, as_pose, nonnegative_finite, positive_finite, turning_center
+from .geometry import TWO_PI, Pose, as_pose, nonnegative_finite, positive_finite
 
 #: Relative tolerance of the ``>=`` tests in the definitions of O1-O5.
 GE_TOL = 1e-12
 SET_NAMES: tuple[str, ...] = ("O1", "O2", "O3", "O4", "O5")
 #: Class codes of the vectorised API.
 CLASS_NAMES: tuple[str, ...] = ("coincident", "CCC", "O", "Oc")
-
-
-def _at_least(value: float, threshold: float) -> bool:
-    return value >= threshold * (1.0 - GE_TOL)
 
 
 @dataclass(frozen=True)
@@ -117,56 +112,15 @@ class Reachability:
         }
 
 
-def o_sets(shortest: DubinsPath) -> tuple[str, ...]:
-    """Which of O1..O5 the pair of ``shortest`` belongs to (empty for a CCC shortest path)."""
-    if not shortest.is_csc:
-        return ()
-    r = shortest.r_min
-    right = math.dist(turning_center(shortest.start, -r), turning_center(shortest.goal, -r))
-    left = math.dist(turning_center(shortest.start, r), turning_center(shortest.goal, r))
-    holds = (
-        _at_least(shortest.eta, math.pi),
-        _at_least(shortest.zeta, math.pi),
-        _at_least(shortest.middle_length, 4.0 * r),
-        _at_least(right, 4.0 * r),
-        _at_least(left, 4.0 * r),
-    )
-    return tuple(name for name, ok in zip(SET_NAMES, holds) if ok)
-
-
 #: Pieces this much shorter than the scale (relative) are absent when comparing paths.
 SAME_PATH_TOL = 1e-9
 
 
-def _compressed(word: str, lengths, eps: float) -> tuple[tuple[str, float], ...]:
-    """The (letter, length) pieces of a Dubins word that are not empty."""
-    return tuple((letter, length) for letter, length in zip(word, lengths) if length > eps)
-
-
-def same_path(p: DubinsPath, q: DubinsPath) -> bool:
-    """Whether two Dubins candidates are the same path (same non-empty pieces, lengths within tolerance)."""
-    eps = SAME_PATH_TOL * max(1.0, p.r_min, p.length)
-    a, b = _compressed(p.word, p.segment_lengths, eps), _compressed(q.word, q.segment_lengths, eps)
-    return len(a) == len(b) and all(x[0] == y[0] and abs(x[1] - y[1]) <= eps for x, y in zip(a, b))
-
-
-def chen_bounds(shortest: DubinsPath, candidates: list[DubinsPath]) -> tuple[float, float]:
-    """Chen's ``(l1, l2)`` in metres for an Oc pair (paper eq. for l1, l2).
-
-    ``candidates`` are all Dubins candidates of the pair; ``shortest`` is one of them.
-    Its word, and any candidate that is the very same path, are left out of ``l2``.
-    """
-    short_ccc = [c.length for c in candidates if not c.is_csc and c.variant == "short"]
-    long_ccc = [c.length for c in candidates if not c.is_csc and c.variant == "long" and not same_path(c, shortest)]
-    other_csc = [c.length for c in candidates
-                 if c.is_csc and c.word != shortest.word and not same_path(c, shortest)]
-    l1 = max(short_ccc)
-    l2 = min([shortest.length + TWO_PI * shortest.r_min, *long_ccc, *other_csc])
-    return l1, l2
-
-
 def reachable_lengths(start: Pose, goal: Pose, r_min: float = 1.0) -> Reachability:
     """The reachable-length set of Chen et al. for the pair ``(start, goal)``.
+
+    Computed by :func:`reachable_intervals` for this one pair, so the scalar and
+    vectorised answers agree (``l_m`` is the fsum of the shortest path's pieces).
 
     Args:
         start, goal: poses ``(x m, y m, heading rad)``.
@@ -177,19 +131,36 @@ def reachable_lengths(start: Pose, goal: Pose, r_min: float = 1.0) -> Reachabili
     """
     start, goal = as_pose(start, "start"), as_pose(goal, "goal")
     r_min = positive_finite(r_min, "r_min")
-    candidates = dubins_candidates(start, goal, r_min)
-    shortest = shortest_path(start, goal, r_min)
-    l_m = shortest.length
-    if l_m == 0.0:
+    v = reachable_intervals(np.array([start]), np.array([goal]), r_min)
+    name = CANDIDATE_NAMES[int(v.shortest_index[0])]
+    word, _, variant = name.partition("_")
+    shortest = next(c for c in dubins_candidates(start, goal, r_min) if c.word == word and c.variant == variant)
+    l_m = shortest.length  # = v.l_m[0] up to the last bit (fsum of the pieces)
+    cls = CLASS_NAMES[int(v.class_code[0])]
+    sets = tuple(name for name, held in zip(SET_NAMES, v.sets[0]) if held)
+    if cls == "coincident":
         full_loop = TWO_PI * r_min
-        return Reachability("coincident", (), shortest, 0.0, 0.0, full_loop, ((0.0, 0.0), (full_loop, math.inf)), r_min)
-    sets = o_sets(shortest)
-    if not shortest.is_csc or sets:
-        cls = "O" if sets else "CCC"
+        return Reachability(cls, (), shortest, 0.0, 0.0, full_loop, ((0.0, 0.0), (full_loop, math.inf)), r_min)
+    if cls != "Oc":
         return Reachability(cls, sets, shortest, l_m, None, None, ((l_m, math.inf),), r_min)
-    l1, l2 = chen_bounds(shortest, candidates)
-    intervals = ((l_m, l1), (l2, math.inf)) if l1 < l2 else ((l_m, math.inf),)
+    l1, l2 = max(float(v.l1[0]), l_m), float(v.l2[0])
+    intervals = ((l_m, l1), (l2, math.inf)) if v.has_gap[0] and l1 < l2 else ((l_m, math.inf),)
     return Reachability("Oc", (), shortest, l_m, l1, l2, intervals, r_min)
+
+
+def snap_length(intervals: tuple[tuple[float, float], ...], length: float) -> float:
+    """``length`` (metres) moved onto the nearest point of ``intervals`` (unchanged if inside).
+
+    Lengths accepted by :meth:`Reachability.contains` within its tolerance, but just
+    outside the exact set (e.g. ``l_m - 1e-12``), are planned at the nearest reachable
+    length; the result differs from the request by at most that tolerance.
+    """
+    best, gap = length, math.inf
+    for lo, hi in intervals:
+        nearest = min(max(length, lo), hi)
+        if abs(nearest - length) < gap:
+            best, gap = nearest, abs(nearest - length)
+    return best
 
 
 def reachable_length_intervals(start: Pose, goal: Pose, r_min: float = 1.0) -> tuple[tuple[float, float], ...]:
@@ -211,7 +182,8 @@ class ReachableIntervals(NamedTuple):
 
     The set of pair ``i`` is ``[l_m, inf)`` if not ``has_gap[i]``, else ``[l_m, l1] u [l2, inf)``.
     ``l1``/``l2`` are ``nan`` where not applicable (classes ``"O"`` and ``"CCC"``).
-    ``class_code`` indexes ``CLASS_NAMES``; ``sets`` is ``(N, 5)`` bool for O1..O5.
+    ``class_code`` indexes ``CLASS_NAMES``; ``sets`` is ``(N, 5)`` bool for O1..O5;
+    ``shortest_index`` indexes ``CANDIDATE_NAMES``: the shortest word that classifies the pair.
     """
 
     l_m: np.ndarray
@@ -220,6 +192,7 @@ class ReachableIntervals(NamedTuple):
     has_gap: np.ndarray
     class_code: np.ndarray
     sets: np.ndarray
+    shortest_index: np.ndarray
 
 
 def _ge_np(value: np.ndarray, threshold) -> np.ndarray:
@@ -274,7 +247,9 @@ def reachable_intervals(starts: object, goals: object, r_min: object = 1.0) -> R
     n = p.shape[0]
     pieces = _candidate_pieces(p, q, r)
     totals = pieces.sum(axis=1)
-    index, l_m = _pick_shortest(totals, _scale_np(p, q, r))
+    scale = _scale_np(p, q, r)
+    index, l_m = _pick_shortest(totals, scale)
+    index = _prefer_csc_over_artefact(pieces, totals, index, l_m, r, scale)
     best = pieces[index, :, np.arange(n)]  # (N, 3)
     csc = index < 4
     sets = np.stack(
@@ -294,8 +269,14 @@ def reachable_intervals(starts: object, goals: object, r_min: object = 1.0) -> R
 
     short_rows = [CANDIDATE_NAMES.index("LRL_short"), CANDIDATE_NAMES.index("RLR_short")]
     long_rows = [CANDIDATE_NAMES.index("LRL_long"), CANDIDATE_NAMES.index("RLR_long")]
-    l1 = np.nanmax(np.where(np.isnan(totals[short_rows]), -np.inf, totals[short_rows]), axis=0)
-    duplicate = _same_path_np(pieces, best, index, np.maximum.reduce([np.ones(n), r, l_m]))
+    path_scale = np.maximum.reduce([np.ones(n), r, l_m])
+    short_is_csc = np.zeros((len(short_rows), n), dtype=bool)
+    for c in range(4):  # a short CCC word that degenerates into a CSC path is that path, not a CCC
+        same = _same_path_np(pieces, pieces[c].T, np.full(n, c), path_scale)[short_rows]
+        short_is_csc |= same & np.isfinite(totals[c])
+    short_totals = np.where(np.isnan(totals[short_rows]) | short_is_csc, -np.inf, totals[short_rows])
+    l1 = np.maximum(short_totals.max(axis=0), l_m)
+    duplicate = _same_path_np(pieces, best, index, path_scale)
     csc_totals = np.where(np.isnan(totals[:4]) | (np.arange(4)[:, None] == index) | duplicate[:4], np.inf, totals[:4])
     long_totals = np.where(np.isnan(totals[long_rows]) | duplicate[long_rows], np.inf, totals[long_rows])
     l2 = np.minimum.reduce([l_m + TWO_PI * r, long_totals.min(axis=0), csc_totals.min(axis=0)])
@@ -305,4 +286,24 @@ def reachable_intervals(starts: object, goals: object, r_min: object = 1.0) -> R
     l1 = np.where(coincident, 0.0, l1)
     l2 = np.where(coincident, TWO_PI * r, l2)
     has_gap = coincident | (in_oc & (l1 < l2))
-    return ReachableIntervals(l_m, l1, l2, has_gap, class_code, sets)
+    return ReachableIntervals(l_m, l1, l2, has_gap, class_code, sets, index)
+
+
+#: A "shortest" CCC word this close (relative to scale) to a CSC word, with a middle arc under pi r_min, is round-off.
+ARTEFACT_TOL = 1e-9
+
+
+def _prefer_csc_over_artefact(pieces, totals, index, l_m, r, scale) -> np.ndarray:
+    """Classify by the CSC word when the numerically shortest CCC word cannot be optimal.
+
+    Dubins: an optimal CCC path has a middle arc longer than pi r_min.  A CCC
+    word with a shorter middle arc that ties (to ``ARTEFACT_TOL``) with a CSC
+    word only wins by round-off in a degenerate CSC word (e.g. the straight of
+    LSR is sqrt(D^2 - 4 r^2) with D ~ 2r), so the CSC word classifies the pair.
+    """
+    n = index.size
+    middle = pieces[index, 1, np.arange(n)]
+    csc_totals = np.where(np.isnan(totals[:4]), np.inf, totals[:4])
+    near = csc_totals <= l_m + ARTEFACT_TOL * scale
+    artefact = (index >= 4) & (middle < math.pi * r * (1 - ARTEFACT_TOL)) & near.any(axis=0)
+    return np.where(artefact, np.argmax(near, axis=0), index)

@@ -47,7 +47,7 @@ from .ccc import (
 from .dubins import candidate_segment_lengths, dubins_candidates
 from .errors import InvalidInputError, PlanningFailure, UnreachableLengthError
 from .geometry import TWO_PI, Pose, Segment, Trajectory, arc_segment, as_pose, nonnegative_finite, positive_finite
-from .reachability import Reachability, reachable_lengths
+from .reachability import reachable_lengths, snap_length
 
 OBJECTIVES = ("paper", "smoothest")
 #: Terminal-radius signs (r1, r3) of the four families of the paper's strategies.
@@ -290,7 +290,43 @@ def _family_paths(start: Pose, goal: Pose, length: float, r_min: float, r1: Sequ
 def _dubins_paths(start: Pose, goal: Pose, length: float, r_min: float) -> list[Trajectory]:
     """Dubins candidates (members of the r_min families) whose length matches exactly."""
     tol = LENGTH_TOL * problem_scale(start, goal, length, r_min)
-    return [p.to_trajectory(length) for p in dubins_candidates(start, goal, r_min) if abs(p.length - length) <= tol]
+    exact = [p.to_trajectory(length) for p in dubins_candidates(start, goal, r_min) if abs(p.length - length) <= tol]
+    return exact + _looped_dubins_paths(start, goal, length, r_min)
+
+
+def _with_full_loop(path: Trajectory, at_start: bool, signed_radius: float, desired_length: float) -> Trajectory:
+    """``path`` with a full loop (2 pi) of ``signed_radius`` metres added at its start or end."""
+    pose = path.start if at_start else path.end_pose
+    center = arc_segment(pose, signed_radius, 0.0).center
+    loop = Segment(signed_radius, center, pose, pose, TWO_PI, TWO_PI * abs(signed_radius))
+    segs = (loop, *path.segments) if at_start else (*path.segments, loop)
+    changeovers = tuple((a.end.x, a.end.y) for a, b in zip(segs, segs[1:]) if a.curvature != b.curvature)
+    return dataclasses.replace(path, word="".join(s.letter for s in segs), segments=segs,
+                               length=math.fsum(s.length for s in segs), desired_length=desired_length,
+                               changeover_points=changeovers)
+
+
+def _looped_dubins_paths(start: Pose, goal: Pose, length: float, r_min: float) -> list[Trajectory]:
+    """Dubins paths of at most two pieces plus one full loop of radius r_min at an end.
+
+    Length ``l + 2 pi r_min``: Chen's ``l_m + 2 pi r_min`` bound is attained this way
+    even where the r_min families are degenerate (goal on the start's turning circle).
+    A loop turns opposite to the arc it touches, so it is a segment of its own.
+    """
+    tol = LENGTH_TOL * problem_scale(start, goal, length, r_min)
+    paths = []
+    for p in dubins_candidates(start, goal, r_min):
+        if abs(p.length + TWO_PI * r_min - length) > tol:
+            continue
+        base = p.to_trajectory(length)
+        if len(base.segments) > 2:
+            continue
+        for at_start in (True, False):
+            touching = base.segments[0 if at_start else -1] if base.segments else None
+            turn = None if touching is None else touching.signed_radius
+            signs = (1.0, -1.0) if turn is None else (-math.copysign(1.0, turn),)
+            paths += [_with_full_loop(base, at_start, sign * r_min, length) for sign in signs]
+    return paths
 
 
 def _coincident_paths(start: Pose, length: float, r_min: float) -> list[Trajectory]:
@@ -354,11 +390,17 @@ def member_keys(g: FamilyGeometry, m: FamilyMember) -> tuple[np.ndarray, np.ndar
     return changeovers, np.round(peak, 12), np.round(jump, 12)
 
 
-def _reachability_or_raise(start: Pose, goal: Pose, length: float, r_min: float) -> Reachability:
+def _reachable_target(start: Pose, goal: Pose, length: float, r_min: float) -> float:
+    """The length to plan (metres): ``length`` itself, or the nearest reachable length when
+    ``length`` lies within the acceptance tolerance outside the set; raises when unreachable."""
     reach = reachable_lengths(start, goal, r_min)
     if not reach.contains(length):
         raise UnreachableLengthError(length, reach.intervals)
-    return reach
+    return snap_length(reach.intervals, length)
+
+
+def _as_desired(path: Trajectory, desired_length: float) -> Trajectory:
+    return path if path.desired_length == desired_length else dataclasses.replace(path, desired_length=desired_length)
 
 
 def _terminal_families(starts: np.ndarray, goals: np.ndarray, r_mins: np.ndarray) -> FamilyGeometry:
@@ -402,7 +444,9 @@ def _dubins_length_match(starts, goals, lengths, r_mins) -> np.ndarray:
     """Which queries have a Dubins candidate of (nearly) the desired length (vectorised prefilter)."""
     totals = candidate_segment_lengths(starts, goals, r_mins).sum(axis=1)  # (8, N)
     scale = np.maximum.reduce([np.ones(len(lengths)), np.hypot(*(goals[:, :2] - starts[:, :2]).T), lengths, r_mins])
-    return (np.abs(totals - lengths) <= 1e3 * LENGTH_TOL * scale).any(axis=0)
+    near = (np.abs(totals - lengths) <= 1e3 * LENGTH_TOL * scale).any(axis=0)
+    looped = (np.abs(totals + TWO_PI * r_mins - lengths) <= 1e3 * LENGTH_TOL * scale).any(axis=0)
+    return near | looped
 
 
 def solve_queries(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_mins: np.ndarray
@@ -526,14 +570,14 @@ def plan_all(start: object, goal: object, length: float, r_min: float = 1.0,
     :class:`InvalidInputError` on bad input.
     """
     a, b, L, r = _validate(start, goal, length, r_min, objective)
-    _reachability_or_raise(a, b, L, r)
+    target = _reachable_target(a, b, L, r)
     if objective == "paper":
-        paths = sorted(_paper_candidates(a, b, L, r), key=_paper_key)  # stable: keeps search order on ties
+        paths = sorted(_paper_candidates(a, b, target, r), key=_paper_key)  # stable: keeps search order on ties
     else:
-        paths = sorted(_smoothest_candidates(a, b, L, r), key=_smooth_key)
+        paths = sorted(_smoothest_candidates(a, b, target, r), key=_smooth_key)
     if not paths:
         raise PlanningFailure(f"no CCC path of length {L!r} found from {a} to {b} (r_min {r}) although reachable")
-    return paths
+    return [_as_desired(p, L) for p in paths]
 
 
 def plan(start: object, goal: object, length: float, r_min: float = 1.0, objective: str = "paper") -> Trajectory:
@@ -549,11 +593,11 @@ def plan(start: object, goal: object, length: float, r_min: float = 1.0, objecti
     if objective != "paper":
         return plan_all(start, goal, length, r_min, objective)[0]
     a, b, L, r = _validate(start, goal, length, r_min, objective)
-    _reachability_or_raise(a, b, L, r)
-    (best,) = solve_queries(np.array([a]), np.array([b]), np.array([L]), np.array([r]))
+    target = _reachable_target(a, b, L, r)
+    (best,) = solve_queries(np.array([a]), np.array([b]), np.array([target]), np.array([r]))
     if best is None:
         raise PlanningFailure(f"no CCC path of length {L!r} found from {a} to {b} (r_min {r}) although reachable")
-    return best
+    return _as_desired(best, L)
 
 
 __all__ = ["OBJECTIVES", "member_keys", "plan", "plan_all", "problem_scale", "solve_families", "solve_queries"]

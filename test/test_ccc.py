@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from validator import assert_valid_path
 
 from ccc_planner.ccc import (
     classification_word,
@@ -18,7 +19,6 @@ from ccc_planner.ccc import (
     member_trajectory,
     r2_from_table,
 )
-from validator import assert_valid_path
 
 EXAMPLE1_A = (-3.0, 1.0, math.pi / 4)
 ORIGIN = (0.0, 0.0, 0.0)

@@ -1,0 +1,168 @@
+#!/usr/bin/env python3
+"""Long fuzz run of the planning core (what ``make fuzz`` runs): 10^5 random and adversarial cases by default.
+
+Every case comes from ``test/cases.py`` (``build_case(kind, u)``, the same generators the hypothesis tests use)
+and is judged by its oracle ``check_case``: a valid path (``test/validator.py``) exactly when
+``reachable_lengths(...).contains(L)``, ``UnreachableLengthError`` exactly when not, ``InvalidInputError`` for
+bad input; any other exception or an invalid path is a failure. Case ``i`` of seed ``s`` depends only on
+``(s, i)``, so a failure is reproduced with ``--only i`` whatever the number of workers.
+
+Prints a progress line, then a summary (per kind: outcomes, failures grouped by problem, the exact inputs of the
+first failures of each group, the slowest cases) and writes it to ``bench/fuzz_results.json``.
+Exit status 1 if any case failed.
+
+    python bench/fuzz.py                 # 10^5 cases on all cores
+    python bench/fuzz.py --n 2000        # a quick run
+    python bench/fuzz.py --only 4711     # one case, with its full problem list
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import json
+import multiprocessing as mp
+import os
+import re
+import sys
+import time
+import warnings
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+for _p in (ROOT / "test", ROOT):
+    if str(_p) not in sys.path:
+        sys.path.insert(0, str(_p))
+
+import numpy as np  # noqa: E402
+from cases import KINDS, N_UNIFORMS, build_case, check_case  # noqa: E402
+
+DEFAULT_OUT = ROOT / "bench" / "fuzz_results.json"
+
+
+def make_case_spec(seed: int, index: int, smoothest_fraction: float) -> tuple[str, list[float], str]:
+    """Kind, uniforms and objective of case ``index`` of run ``seed`` (independent of worker layout)."""
+    rng = np.random.default_rng([seed, index])
+    kind = KINDS[index % len(KINDS)]
+    u = rng.random(N_UNIFORMS).tolist()
+    objective = "smoothest" if rng.random() < smoothest_fraction else "paper"
+    return kind, u, objective
+
+
+def run_one(args: tuple[int, int, float]) -> dict[str, Any]:
+    """Build and check one case; a dict with its outcome (and exact inputs if it failed)."""
+    seed, index, frac = args
+    kind, u, objective = make_case_spec(seed, index, frac)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        try:
+            case = build_case(kind, u, objective)
+        except Exception as exc:  # noqa: BLE001 - the builder calls reachable_lengths, which is under test
+            return {"index": index, "kind": kind, "mode": "?", "objective": objective, "status": "error",
+                    "expected": "?", "seconds": 0.0, "u": u,
+                    "problems": [f"case construction (reachable_lengths) raised {type(exc).__name__}: {exc}"],
+                    "call": f"build_case({kind!r}, {u!r})"}
+        outcome = check_case(case)
+    rec: dict[str, Any] = {"index": index, "kind": kind, "mode": case.mode, "objective": objective,
+                           "status": outcome.status, "expected": outcome.expected, "seconds": outcome.seconds}
+    if not outcome.ok:
+        rec.update(problems=outcome.problems, call=case.call_repr(), u=u)
+    return rec
+
+
+_NUMBER = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?|nan|inf")
+
+
+def problem_class(problems: list[str]) -> str:
+    """A failure's problems with numbers blanked, used to group failures."""
+    first = problems[0] if problems else "?"
+    first = re.sub(r"\(.*?\)", "(..)", first)
+    return _NUMBER.sub("#", first)[:110]
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the fuzz campaign; returns the exit status (0 when every case behaved)."""
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--n", type=int, default=100_000, help="number of cases (default 10^5)")
+    ap.add_argument("--seed", type=int, default=20240601)
+    ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    ap.add_argument("--smoothest-fraction", type=float, default=0.01,
+                    help="fraction of cases planned with objective='smoothest' (slow: ~0.2 s each)")
+    ap.add_argument("--only", type=int, default=None, help="run only case INDEX and print it in full")
+    ap.add_argument("--show", type=int, default=3, help="failures printed in full per group")
+    ap.add_argument("--out", type=Path, default=DEFAULT_OUT)
+    args = ap.parse_args(argv)
+
+    if args.only is not None:
+        rec = run_one((args.seed, args.only, args.smoothest_fraction))
+        print(json.dumps(rec, indent=2))
+        return 0 if "problems" not in rec else 1
+
+    jobs = [(args.seed, i, args.smoothest_fraction) for i in range(args.n)]
+    counts: dict[str, collections.Counter] = collections.defaultdict(collections.Counter)
+    failures: list[dict[str, Any]] = []
+    slowest: list[tuple[float, int, str, str]] = []
+    t0 = time.monotonic()
+    last = 0.0
+    done = 0
+    ctx = mp.get_context("fork")
+    with ctx.Pool(max(1, args.workers)) as pool:
+        for rec in pool.imap_unordered(run_one, jobs, chunksize=64):
+            done += 1
+            counts[rec["kind"]][rec["status"]] += 1
+            if "problems" in rec:
+                failures.append(rec)
+            slowest.append((rec["seconds"], rec["index"], rec["kind"], rec["objective"]))
+            if len(slowest) > 400:
+                slowest = sorted(slowest, reverse=True)[:20]
+            now = time.monotonic()
+            if now - last > 1.0 or done == args.n:
+                last = now
+                rate = done / max(now - t0, 1e-9)
+                eta = (args.n - done) / max(rate, 1e-9)
+                sys.stderr.write(f"\r{done}/{args.n} cases  {len(failures)} failures  {rate:.0f} cases/s  "
+                                 f"ETA {eta:.0f} s   ")
+                sys.stderr.flush()
+    sys.stderr.write("\n")
+    elapsed = time.monotonic() - t0
+    slowest = sorted(slowest, reverse=True)[:10]
+
+    groups: dict[str, list[dict[str, Any]]] = collections.defaultdict(list)
+    for f in sorted(failures, key=lambda r: r["index"]):
+        groups[f"{f['kind']}: {problem_class(f['problems'])}"].append(f)
+
+    print(f"\nccc_planner core fuzz: {done} cases, seed {args.seed}, {args.workers} workers, {elapsed:.1f} s "
+          f"({done / elapsed:.0f} cases/s); objective 'smoothest' on {args.smoothest_fraction:.1%} of cases")
+    print(f"{'kind':<16} {'cases':>7} {'path':>7} {'unreach':>7} {'invalid':>7} {'FAILED':>7}")
+    fail_by_kind = collections.Counter(f["kind"] for f in failures)
+    for kind in KINDS:
+        c = counts[kind]
+        print(f"{kind:<16} {sum(c.values()):>7} {c['path']:>7} {c['unreachable']:>7} {c['invalid']:>7} "
+              f"{fail_by_kind[kind]:>7}")
+    print(f"\n{len(failures)} failures ({len(failures) / max(done, 1):.3%}) in {len(groups)} groups")
+    for name, recs in sorted(groups.items(), key=lambda kv: -len(kv[1])):
+        modes = collections.Counter(r["mode"] for r in recs)
+        print(f"\n[{len(recs)}] {name}\n     length modes: {dict(modes.most_common())}")
+        for r in recs[: args.show]:
+            print(f"     case {r['index']}: {r['call']}")
+            for p in r["problems"][:3]:
+                print(f"         {p[:200]}")
+    print("\nslowest cases: " + ", ".join(f"#{i} {k}/{o} {s * 1e3:.0f} ms" for s, i, k, o in slowest))
+
+    summary = {
+        "n": done, "seed": args.seed, "workers": args.workers, "seconds": elapsed,
+        "smoothest_fraction": args.smoothest_fraction,
+        "counts": {k: dict(v) for k, v in counts.items()},
+        "failures": len(failures),
+        "groups": {name: {"count": len(recs), "cases": recs[:20]} for name, recs in groups.items()},
+        "slowest": [{"index": i, "kind": k, "objective": o, "seconds": s} for s, i, k, o in slowest],
+    }
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(summary, indent=1, default=str))
+    print(f"wrote {args.out}")
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

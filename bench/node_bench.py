@@ -1,0 +1,223 @@
+#!/usr/bin/env python3
+"""End-to-end benchmarks of ``ccc_planner_node`` through real DDS on loopback (run under ``scripts/env.sh``).
+
+The node runs as its own process (``ccc_planner_node``, unique namespace, ``/diagnostics`` remapped into it);
+this process publishes ``start_pose``/``goal_pose`` once and then ``desired_length`` requests, and listens on
+``path`` (and ``trajectory`` to tell which request an answer belongs to).
+
+* latency: ``desired_length`` publish -> ``path`` received, one request at a time (ms);
+* throughput: requests published at 50, 200, 1000 /s for a few seconds; *answered* = distinct requests whose
+  plan arrived on ``trajectory``, *superseded* = the rest (the node keeps only the newest input, depth 10; the
+  latched outputs have depth 1, so a plan overtaken before delivery also counts as superseded here);
+* memory: the node's resident set size (``VmRSS`` of ``/proc/<pid>/status``) after a warm-up and after the
+  latency run of 10^4 requests.
+
+``NodeProcess`` (start/stop the node, its RSS) is also used by ``test/test_node_fuzz.py`` and
+``test/test_param_abuse.py``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path as FsPath
+from typing import Any
+
+ROOT = FsPath(__file__).resolve().parents[1]
+for _p in (ROOT / "test", ROOT):
+    if str(_p) not in sys.path:
+        sys.path.insert(0, str(_p))
+
+#: Start and goal of every benchmark request (m, rad); lengths vary in their unbounded reachable interval.
+START = (0.0, 0.0, 0.0)
+GOAL = (6.0, 3.0, 1.2)
+
+
+def _number_text(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return repr(value) if isinstance(value, float) else str(value)
+
+
+class NodeProcess:
+    """``ccc_planner_node`` as a child process in namespace ``namespace`` on ROS domain ``domain_id``.
+
+    ``params`` become ``-p name:=value``; ``/diagnostics`` is remapped to ``<namespace>/diagnostics`` so a test
+    sees only this node's statuses. stdout/stderr go to a temporary log file (``log_text()``).
+    """
+
+    def __init__(self, namespace: str, domain_id: int, params: dict[str, Any] | None = None) -> None:
+        self.namespace = namespace
+        exe = shutil.which("ccc_planner_node")
+        cmd = [exe] if exe else [sys.executable, "-m", "ccc_planner.ros.node"]
+        cmd += ["--ros-args", "-r", f"__ns:={namespace}", "-r", f"/diagnostics:={namespace}/diagnostics"]
+        for name, value in (params or {}).items():
+            cmd += ["-p", f"{name}:={_number_text(value)}"]
+        env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), PYTHONUNBUFFERED="1")
+        self._log = tempfile.NamedTemporaryFile("w+", prefix="ccc_node_", suffix=".log", delete=False)  # noqa: SIM115
+        self.proc = subprocess.Popen(cmd, env=env, stdout=self._log, stderr=subprocess.STDOUT)
+        self.pid = self.proc.pid
+        self.fqn = f"{namespace}/ccc_planner"
+
+    def alive(self) -> bool:
+        """True while the process runs."""
+        return self.proc.poll() is None
+
+    def rss_bytes(self) -> int:
+        """Resident set size of the node process in bytes (``VmRSS``)."""
+        with open(f"/proc/{self.pid}/status") as f:
+            for line in f:
+                if line.startswith("VmRSS:"):
+                    return int(line.split()[1]) * 1024
+        raise RuntimeError("no VmRSS")
+
+    def log_text(self, tail: int = 4000) -> str:
+        """The last ``tail`` characters of the node's output."""
+        self._log.flush()
+        with open(self._log.name) as f:
+            return f.read()[-tail:]
+
+    def stop(self, timeout: float = 10.0) -> int | None:
+        """SIGINT, then SIGKILL after ``timeout`` s; returns the exit status."""
+        if self.alive():
+            self.proc.send_signal(signal.SIGINT)
+            try:
+                self.proc.wait(timeout)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(5.0)
+        self._log.close()
+        return self.proc.returncode
+
+
+class _Stamped:
+    """Subscription that records ``(perf_counter at receipt, message)``."""
+
+    def __init__(self, node: Any, msg_type: type, topic: str, qos: Any) -> None:
+        self.items: list[tuple[float, Any]] = []
+        self._lock = threading.Lock()
+        self.sub = node.create_subscription(msg_type, topic, self._cb, qos)
+
+    def _cb(self, msg: Any) -> None:
+        t = time.perf_counter()
+        with self._lock:
+            self.items.append((t, msg))
+
+    def count(self) -> int:
+        with self._lock:
+            return len(self.items)
+
+    def since(self, index: int) -> list[tuple[float, Any]]:
+        with self._lock:
+            return list(self.items[index:])
+
+
+def _pct(values: list[float]) -> dict[str, float]:
+    import numpy as np
+
+    a = np.asarray(values)
+    return {"median_ms": float(np.median(a)), "p99_ms": float(np.percentile(a, 99)), "max_ms": float(a.max()),
+            "n": int(a.size)}
+
+
+def run(quick: bool = False, n_requests: int | None = None) -> dict[str, Any]:
+    """Start a node, measure latency, memory and throughput; returns a JSON-ready dict."""
+    from ccc_planner_msgs.msg import CCCTrajectory
+    from nav_msgs.msg import Path
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from ros_helpers import RosEnv, pose_msg, unique_namespace, wait_for
+    from std_msgs.msg import Float64
+
+    from ccc_planner import reachable_lengths
+
+    n_req = n_requests or (500 if quick else 10_000)
+    base = reachable_lengths(START, GOAL, 1.0).intervals[-1][0] + 1.0
+    out: dict[str, Any] = {"quick": quick, "rmw": os.environ.get("RMW_IMPLEMENTATION", "")}
+    with RosEnv("bench_node") as env:
+        ns = unique_namespace("bench")
+        node = NodeProcess(ns, env.domain_id)
+        try:
+            # deep subscriber queues: the benchmark must not drop answers on its own side
+            deep = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                              durability=DurabilityPolicy.VOLATILE)
+            paths = _Stamped(env.probe, Path, f"{ns}/path", deep)
+            trajs = _Stamped(env.probe, CCCTrajectory, f"{ns}/trajectory", deep)
+            up = wait_for(lambda: paths.sub.get_publisher_count() > 0, 30.0)
+            assert up, "node did not come up:\n" + node.log_text()
+            start_pub = env.publisher(type(pose_msg(*START)), f"{ns}/start_pose")
+            goal_pub = env.publisher(type(pose_msg(*GOAL)), f"{ns}/goal_pose")
+            len_pub = env.publisher(Float64, f"{ns}/desired_length")
+            start_pub.publish(pose_msg(*START))
+            goal_pub.publish(pose_msg(*GOAL))
+
+            def request(i: int, timeout: float = 5.0) -> float | None:
+                n0 = paths.count()
+                t0 = time.perf_counter()
+                len_pub.publish(Float64(data=base + 0.001 * (i % 1000)))
+                if not wait_for(lambda: paths.count() > n0, timeout, poll=0.0002):
+                    return None
+                return (paths.since(n0)[0][0] - t0) * 1e3
+
+            for i in range(50):  # warm-up: imports, caches, discovery
+                request(i, 10.0)
+            time.sleep(0.5)
+            rss0 = node.rss_bytes()
+            print(f"[node] latency/memory: {n_req} sequential requests ...", file=sys.stderr, flush=True)
+            lat, lost = [], 0
+            for i in range(n_req):
+                dt = request(i)
+                if dt is None:
+                    lost += 1
+                else:
+                    lat.append(dt)
+            time.sleep(0.5)
+            rss1 = node.rss_bytes()
+            out["latency"] = {**_pct(lat), "timeouts": lost}
+            out["memory"] = {"requests": n_req, "rss_before_mb": rss0 / 2**20, "rss_after_mb": rss1 / 2**20,
+                             "growth_mb": (rss1 - rss0) / 2**20}
+            out["throughput"] = []
+            duration = 1.0 if quick else 3.0
+            for k, rate in enumerate((50, 200, 1000)):
+                print(f"[node] throughput at {rate} requests/s for {duration:g} s ...", file=sys.stderr, flush=True)
+                offset = 2.0 + 0.5 * k  # lengths unique to this run (and short paths), so answers are attributable
+                sent = {round(base + offset + 1e-4 * j, 9) for j in range(int(rate * duration))}
+                n0 = trajs.count()
+                t_start = time.perf_counter()
+                for j in range(int(rate * duration)):
+                    target = t_start + j / rate
+                    while (now := time.perf_counter()) < target:
+                        time.sleep(min(0.001, target - now))
+                    len_pub.publish(Float64(data=base + offset + 1e-4 * j))
+                t_sent = time.perf_counter() - t_start
+                last = round(base + offset + 1e-4 * (int(rate * duration) - 1), 9)
+                wait_for(lambda last=last, n0=n0: any(round(m.desired_length, 9) == last for _, m in trajs.since(n0)),
+                         10.0)
+                time.sleep(0.2)
+                got = {round(m.desired_length, 9) for _, m in trajs.since(n0)} & sent
+                out["throughput"].append({"rate_per_s": rate, "sent": len(sent), "send_seconds": t_sent,
+                                          "trajectories_received": trajs.count() - n0,
+                                          "answered": len(got), "superseded": len(sent) - len(got),
+                                          "last_answered": last in got,
+                                          "answered_per_s": len(got) / max(t_sent, 1e-9)})
+            out["node_alive"] = node.alive()
+        finally:
+            out["node_exit"] = node.stop()
+    return out
+
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--requests", type=int, default=None)
+    a = ap.parse_args()
+    print(json.dumps(run(a.quick, a.requests), indent=1, default=lambda o: None if isinstance(o, float)
+                     and not math.isfinite(o) else str(o)))

@@ -1,0 +1,24 @@
+cmake_minimum_required(VERSION 3.8)
+project(ccc_planner_msgs)
+
+if(CMAKE_COMPILER_IS_GNUCXX OR CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  add_compile_options(-Wall -Wextra -Wpedantic)
+endif()
+
+find_package(ament_cmake REQUIRED)
+find_package(rosidl_default_generators REQUIRED)
+find_package(std_msgs REQUIRED)
+find_package(geometry_msgs REQUIRED)
+find_package(nav_msgs REQUIRED)
+
+rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/CCCSegment.msg"
+  "msg/CCCTrajectory.msg"
+  "msg/LengthInterval.msg"
+  "srv/ComputePath.srv"
+  "srv/GetReachableLengths.srv"
+  DEPENDENCIES std_msgs geometry_msgs nav_msgs
+)
+
+ament_export_dependencies(rosidl_default_runtime)
+ament_package()

@@ -1,0 +1,33 @@
+"""ament_python set-up of ccc_planner (plain setuptools: no third-party imports here)."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = "ccc_planner"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test", "test.*", "bench", "bench.*", "scripts", "ccc_planner_msgs"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name + "/launch", glob("launch/*.launch.py")),
+        ("share/" + package_name + "/config", glob("config/*.yaml")),
+    ],
+    install_requires=["setuptools", "numpy", "scipy"],
+    zip_safe=True,
+    maintainer="ccc_planner maintainers",
+    maintainer_email="ccc_planner@example.com",
+    description="Curvature-bounded CCC paths of a desired length between two oriented points",
+    license="Apache-2.0",
+    tests_require=["pytest"],
+    entry_points={
+        "console_scripts": [
+            "ccc_planner_node = ccc_planner.ros.node:main",
+            "ccc-plan = ccc_planner.cli:main",
+            "ccc-bag = ccc_planner.ros.bag:main",
+        ],
+    },
+)

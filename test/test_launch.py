@@ -1,0 +1,136 @@
+"""The launch file and the params file, tested as far as possible without the ``launch`` package (not on PyPI):
+the launch file is parsed with ``ast``; the params file is loaded into a real node and compared with the
+parameters the node declares."""
+
+from __future__ import annotations
+
+import ast
+import math
+import os
+from pathlib import Path as FsPath
+
+import pytest
+
+os.environ.setdefault("ROS_PYTHON_CHECK_FIELDS", "1")
+
+import yaml  # noqa: E402
+from ament_index_python.packages import get_package_share_directory  # noqa: E402
+from ros_helpers import RosEnv, unique_namespace  # noqa: E402
+
+from ccc_planner.ros.node import NODE_NAME, PARAMETERS, CCCPlannerNode  # noqa: E402
+
+pytestmark = pytest.mark.ros
+
+ROOT = FsPath(__file__).resolve().parent.parent
+LAUNCH_FILE = ROOT / "launch" / "ccc_planner.launch.py"
+PARAMS_FILE = ROOT / "config" / "ccc_planner.yaml"
+
+
+@pytest.fixture(scope="module")
+def ros():
+    with RosEnv(__name__) as env:
+        yield env
+
+
+def _launch_tree() -> ast.Module:
+    assert LAUNCH_FILE.is_file(), f"{LAUNCH_FILE} is missing"
+    return ast.parse(LAUNCH_FILE.read_text(), filename=str(LAUNCH_FILE))
+
+
+def _call_name(call: ast.Call) -> str:
+    f = call.func
+    return f.id if isinstance(f, ast.Name) else f.attr if isinstance(f, ast.Attribute) else ""
+
+
+def _keywords(call: ast.Call) -> dict[str, ast.expr]:
+    return {k.arg: k.value for k in call.keywords if k.arg}
+
+
+def _node_actions(tree: ast.Module) -> list[ast.Call]:
+    return [n for n in ast.walk(tree) if isinstance(n, ast.Call) and _call_name(n) == "Node"]
+
+
+def _constants(tree: ast.AST) -> set[str]:
+    return {n.value for n in ast.walk(tree) if isinstance(n, ast.Constant) and isinstance(n.value, str)}
+
+
+def test_launch_file_defines_generate_launch_description() -> None:
+    tree = _launch_tree()
+    names = [n.name for n in tree.body if isinstance(n, ast.FunctionDef)]
+    assert "generate_launch_description" in names
+    compile(tree, str(LAUNCH_FILE), "exec")
+
+
+def test_launch_file_starts_the_node_with_the_params_file() -> None:
+    tree = _launch_tree()
+    (node,) = _node_actions(tree)
+    kw = _keywords(node)
+    assert isinstance(kw.get("package"), ast.Constant) and kw["package"].value == "ccc_planner"
+    assert isinstance(kw.get("executable"), ast.Constant) and kw["executable"].value == "ccc_planner_node"
+    if "name" in kw and isinstance(kw["name"], ast.Constant):
+        assert kw["name"].value == NODE_NAME
+    assert "parameters" in kw, "the Node action passes no parameters"
+    consts = _constants(tree)
+    assert "ccc_planner.yaml" in consts and "config" in consts, (
+        "the launch file does not reference config/ccc_planner.yaml"
+    )
+    share_calls = [
+        n for n in ast.walk(tree) if isinstance(n, ast.Call) and _call_name(n) == "get_package_share_directory"
+    ]
+    assert any(isinstance(a, ast.Constant) and a.value == "ccc_planner" for c in share_calls for a in c.args)
+
+
+def test_launch_file_inline_parameters_are_declared() -> None:
+    """Any dict literal passed in ``parameters=[...]`` names only parameters the node declares."""
+    (node,) = _node_actions(_launch_tree())
+    params = _keywords(node)["parameters"]
+    for d in (n for n in ast.walk(params) if isinstance(n, ast.Dict)):
+        for key in d.keys:
+            assert isinstance(key, ast.Constant) and key.value in PARAMETERS, f"undeclared parameter {key!r}"
+
+
+def test_launch_and_config_are_installed_into_share() -> None:
+    share = FsPath(get_package_share_directory("ccc_planner"))
+    assert (share / "launch" / "ccc_planner.launch.py").is_file()
+    assert (share / "config" / "ccc_planner.yaml").is_file()
+
+
+def _yaml_parameters() -> dict:
+    assert PARAMS_FILE.is_file(), f"{PARAMS_FILE} is missing"
+    doc = yaml.safe_load(PARAMS_FILE.read_text())
+    sections = [v["ros__parameters"] for k, v in doc.items() if k in ("/**", NODE_NAME, f"/{NODE_NAME}")]
+    assert sections, f"{PARAMS_FILE} has no '/**' or '{NODE_NAME}' section with ros__parameters"
+    merged: dict = {}
+    for s in sections:
+        merged.update(s)
+    return merged
+
+
+def test_params_file_names_only_declared_parameters(ros: RosEnv) -> None:
+    node = CCCPlannerNode(context=ros.context, namespace=unique_namespace())
+    try:
+        declared = set(node.list_parameters([], 0).names)
+    finally:
+        node.destroy_node()
+    unknown = sorted(set(_yaml_parameters()) - declared)
+    assert not unknown, f"{PARAMS_FILE.name} sets parameters the node does not declare: {unknown}"
+
+
+def test_params_file_values_are_applied(ros: RosEnv) -> None:
+    """Started with ``--params-file``, the node takes every value (so types and ranges are right)."""
+    node = CCCPlannerNode(
+        context=ros.context,
+        namespace=unique_namespace(),
+        cli_args=["--ros-args", "--params-file", str(PARAMS_FILE)],
+    )
+    try:
+        for name, value in _yaml_parameters().items():
+            if not node.has_parameter(name):
+                continue  # reported by test_params_file_names_only_declared_parameters
+            got = node.get_parameter(name).value
+            if isinstance(value, float):
+                assert math.isclose(got, value), name
+            else:
+                assert got == value, name
+    finally:
+        node.destroy_node()

@@ -1,0 +1,683 @@
+"""In-process tests of the ccc_planner node: topics, services, bad input, parameters, QoS, sim time.
+
+Every planner node runs in its own namespace inside one module-wide Context (see ros_helpers), spun by a
+SingleThreadedExecutor in a background thread; the test thread publishes, calls and waits with timeouts.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+import pytest
+
+os.environ.setdefault("ROS_PYTHON_CHECK_FIELDS", "1")
+
+from ccc_planner_msgs.msg import CCCTrajectory  # noqa: E402
+from ccc_planner_msgs.srv import ComputePath, GetReachableLengths  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
+from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped  # noqa: E402
+from nav_msgs.msg import Path  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from rclpy.qos import DurabilityPolicy, ReliabilityPolicy  # noqa: E402
+from ros_helpers import (  # noqa: E402
+    VOLATILE_QOS,
+    RosEnv,
+    TrajectoryView,
+    check_sampled_path,
+    pose_msg,
+    stamp_ns,
+    unique_namespace,
+    wait_for,
+    wait_for_publishers,
+)
+from rosgraph_msgs.msg import Clock  # noqa: E402
+from std_msgs.msg import Float64  # noqa: E402
+from validator import assert_valid_path  # noqa: E402
+from visualization_msgs.msg import Marker, MarkerArray  # noqa: E402
+
+from ccc_planner import reachable_lengths  # noqa: E402
+from ccc_planner.errors import format_intervals  # noqa: E402
+from ccc_planner.ros import node as node_module  # noqa: E402
+from ccc_planner.ros.node import DIAGNOSTIC_NAME, CCCPlannerNode  # noqa: E402
+
+pytestmark = pytest.mark.ros
+
+R = ComputePath.Response
+START = (0.0, 0.0, 0.0)
+GOAL = (3.0, 2.0, math.pi / 2)
+STEP = 0.05
+
+
+def reachable_length(start: tuple = START, goal: tuple = GOAL, r_min: float = 1.0, extra: float = 3.0) -> float:
+    """A length (m) in the unbounded reachable interval: its lower end + ``extra``."""
+    return reachable_lengths(start, goal, r_min).intervals[-1][0] + extra
+
+
+LENGTH = reachable_length()
+
+
+@pytest.fixture(scope="module")
+def ros():
+    with RosEnv(__name__) as env:
+        yield env
+
+
+class Planner:
+    """A planner node under test in a unique namespace, with probe publishers and collectors around it."""
+
+    def __init__(self, ros: RosEnv, params: dict | None = None, sim_time: bool = False) -> None:
+        self.ros = ros
+        self.ns = unique_namespace()
+        overrides = [Parameter(k, value=v) for k, v in (params or {}).items()]
+        if sim_time:
+            overrides.append(Parameter("use_sim_time", value=True))
+        # the node's /clock is remapped into its namespace: no other test's clock can reach it
+        self.clock_topic = f"{self.ns}/clock"
+        self.node = CCCPlannerNode(
+            context=ros.context,
+            namespace=self.ns,
+            parameter_overrides=overrides,
+            cli_args=["--ros-args", "-r", f"/clock:={self.clock_topic}"],
+        )
+        ros.add_node(self.node)
+        self.fqn = self.node.get_fully_qualified_name()
+        self.path = ros.collect(Path, f"{self.ns}/path")
+        self.markers = ros.collect(MarkerArray, f"{self.ns}/changeover_markers")
+        self.traj = ros.collect(CCCTrajectory, f"{self.ns}/trajectory")
+        self.diag = ros.collect(DiagnosticArray, "/diagnostics", VOLATILE_QOS)
+        for c in (self.path, self.markers, self.traj, self.diag):
+            assert wait_for_publishers(c.subscription)
+        self._pubs: dict[str, object] = {}
+
+    def pub(self, topic: str, msg: object) -> None:
+        """Publish ``msg`` on the node's relative ``topic`` (publisher created and matched on first use)."""
+        if topic not in self._pubs:
+            msg_type = type(msg)
+            self._pubs[topic] = self.ros.publisher(msg_type, f"{self.ns}/{topic}")
+        self._pubs[topic].publish(msg)
+
+    def send(
+        self, start: PoseStamped | None = None, goal: PoseStamped | None = None, length: float | None = None
+    ) -> None:
+        """Publish whichever of start, goal and length are given."""
+        if start is not None:
+            self.pub("start_pose", start)
+        if goal is not None:
+            self.pub("goal_pose", goal)
+        if length is not None:
+            self.pub("desired_length", Float64(data=float(length)))
+
+    def status(self, predicate=lambda s: True, after: int = 0) -> DiagnosticStatus:
+        """The first of this node's diagnostic statuses (from message index ``after``) matching ``predicate``."""
+
+        def mine(arr: DiagnosticArray) -> bool:
+            return any(s.hardware_id == self.fqn and predicate(s) for s in arr.status)
+
+        arr = self.diag.wait_for(mine, after=after)
+        return next(s for s in arr.status if s.hardware_id == self.fqn and predicate(s))
+
+    def wait_plan(self, length: float, after: int = 0) -> tuple[Path, MarkerArray, CCCTrajectory]:
+        """Wait for a path, markers and trajectory of the given desired length (metres)."""
+        traj = self.traj.wait_for(lambda m: m.segments and abs(m.desired_length - length) < 1e-9, after=after)
+        path = self.path.wait_for(lambda m: m.poses and stamp_ns(m.header.stamp) == stamp_ns(traj.header.stamp))
+        markers = self.markers.wait_for(
+            lambda m: len(m.markers) > 1 and stamp_ns(m.markers[0].header.stamp) == stamp_ns(traj.header.stamp)
+        )
+        return path, markers, traj
+
+    def close(self) -> None:
+        """Destroy the planner node and this harness's probe entities (in the executor thread)."""
+        probe = self.ros.probe
+
+        def destroy() -> None:
+            for c in (self.path, self.markers, self.traj, self.diag):
+                probe.destroy_subscription(c.subscription)
+            for pub in self._pubs.values():
+                probe.destroy_publisher(pub)
+
+        self.ros.run_in_executor(destroy)
+        self.ros.remove_node(self.node)
+
+
+@pytest.fixture
+def planner(ros):
+    p = Planner(ros)
+    yield p
+    p.close()
+
+
+def values(status: DiagnosticStatus) -> dict[str, str]:
+    return {kv.key: kv.value for kv in status.values}
+
+
+def check_plan(
+    path: Path,
+    markers: MarkerArray,
+    traj: CCCTrajectory,
+    start: tuple,
+    goal: tuple,
+    length: float,
+    r_min: float = 1.0,
+    frame: str = "map",
+    step: float = STEP,
+) -> None:
+    """Full check of one plan: sampled path, validator on the trajectory, markers."""
+    check_sampled_path(path, start, goal, length, r_min, step, frame)
+    assert traj.header.frame_id == frame and traj.r_min == r_min
+    assert_valid_path(TrajectoryView(traj), start, goal, length, r_min, tol=1e-9)
+    first = markers.markers[0]
+    assert first.action == Marker.DELETEALL and first.ns == ""
+    spheres = [m for m in markers.markers[1:] if m.ns == "changeover_points"]
+    circles = [m for m in markers.markers[1:] if m.ns == "circles"]
+    assert len(spheres) == len(traj.changeover_points)
+    assert all(m.type == Marker.SPHERE and m.action == Marker.ADD for m in spheres)
+    assert len(circles) == sum(1 for s in traj.segments if s.signed_radius != 0.0)
+    assert all(m.header.frame_id == frame for m in markers.markers)
+
+
+# --------------------------------------------------------------------------- topics
+
+
+@pytest.mark.parametrize(
+    ("start", "goal", "extra"),
+    [
+        (START, GOAL, 3.0),
+        ((1.0, -2.0, 0.5), (1.5, -1.0, -2.5), 0.7),  # close poses: a CCC path
+        ((0.0, 0.0, 0.0), (10.0, 0.0, 0.0), 6.0),
+    ],
+)
+def test_topics_plan_valid_path(planner: Planner, start: tuple, goal: tuple, extra: float) -> None:
+    length = reachable_length(start, goal, extra=extra)
+    planner.send(pose_msg(*start), pose_msg(*goal), length)
+    path, markers, traj = planner.wait_plan(length)
+    check_plan(path, markers, traj, start, goal, length)
+    st = planner.status(lambda s: s.level == DiagnosticStatus.OK and values(s)["word"])
+    v = values(st)
+    assert st.name == DIAGNOSTIC_NAME
+    assert v["word"] == traj.word and float(v["length"]) == pytest.approx(length)
+    assert (
+        float(v["desired_length"]) == length
+        and v["reachable"] == format_intervals(reachable_lengths(start, goal, 1.0).intervals)
+        and v["last_error"] == ""
+    )
+
+
+def test_every_new_input_replans(planner: Planner) -> None:
+    planner.send(pose_msg(*START), pose_msg(*GOAL), LENGTH)
+    planner.wait_plan(LENGTH)
+    longer = LENGTH + 2.5
+    planner.send(length=longer)
+    check_plan(*planner.wait_plan(longer), START, GOAL, longer)
+    new_goal = (4.0, 3.0, 1.0)
+    n = len(planner.traj.snapshot())
+    planner.send(goal=pose_msg(*new_goal))
+    traj = planner.traj.wait_for(lambda m: m.segments and m.segments[-1].end_x == pytest.approx(4.0), after=n)
+    assert_valid_path(TrajectoryView(traj), START, new_goal, longer, 1.0)
+    new_start = (-1.0, 0.5, 2.0)
+    n = len(planner.traj.snapshot())
+    estimate = PoseWithCovarianceStamped(header=pose_msg(*new_start).header)
+    estimate.pose.pose = pose_msg(*new_start).pose
+    planner.pub("initialpose", estimate)
+    traj = planner.traj.wait_for(lambda m: m.segments and m.segments[0].start_x == -1.0, after=n)
+    assert_valid_path(TrajectoryView(traj), new_start, new_goal, longer, 1.0)
+
+
+def test_waiting_status_before_inputs_complete(planner: Planner) -> None:
+    planner.send(goal=pose_msg(*GOAL))
+    st = planner.status(lambda s: "start_pose" in s.message and "goal_pose" not in s.message)
+    assert st.level == DiagnosticStatus.OK and "desired_length" in st.message
+
+
+def test_qos_volatile_inputs_and_late_subscriber_gets_latched_plan(ros: RosEnv, planner: Planner) -> None:
+    planner.send(pose_msg(*START), pose_msg(*GOAL), LENGTH)
+    planner.wait_plan(LENGTH)
+    for topic in ("start_pose", "goal_pose", "desired_length"):
+        (info,) = ros.probe.get_subscriptions_info_by_topic(f"{planner.ns}/{topic}")
+        assert info.qos_profile.durability == DurabilityPolicy.VOLATILE
+        assert info.qos_profile.reliability == ReliabilityPolicy.RELIABLE
+    for topic in ("path", "changeover_markers", "trajectory"):
+        (info,) = ros.probe.get_publishers_info_by_topic(f"{planner.ns}/{topic}")
+        assert info.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+    late_path = ros.collect(Path, f"{planner.ns}/path")
+    late_markers = ros.collect(MarkerArray, f"{planner.ns}/changeover_markers")
+    late_traj = ros.collect(CCCTrajectory, f"{planner.ns}/trajectory")
+    check_plan(late_path.wait_for(), late_markers.wait_for(), late_traj.wait_for(), START, GOAL, LENGTH)
+    for c in (late_path, late_markers, late_traj):
+        ros.destroy_subscription(c.subscription)
+
+
+def test_path_resolution_and_r_min_parameters(ros: RosEnv) -> None:
+    p = Planner(ros, {"minimum_turning_radius": 0.5, "path_resolution": 0.2})
+    try:
+        length = reachable_length(r_min=0.5)
+        p.send(pose_msg(*START), pose_msg(*GOAL), length)
+        check_plan(*p.wait_plan(length), START, GOAL, length, r_min=0.5, step=0.2)
+        # an accepted parameter change replans
+        n = len(p.traj.snapshot())
+        assert p.node.set_parameters([Parameter("minimum_turning_radius", value=0.8)])[0].successful
+        traj = p.traj.wait_for(lambda m: m.r_min == 0.8 and m.segments, after=n)
+        assert_valid_path(TrajectoryView(traj), START, GOAL, length, 0.8)
+    finally:
+        p.close()
+
+
+def test_smoothest_objective(ros: RosEnv) -> None:
+    p = Planner(ros, {"objective": "smoothest"})
+    try:
+        p.send(pose_msg(*START), pose_msg(*GOAL), LENGTH)
+        check_plan(*p.wait_plan(LENGTH), START, GOAL, LENGTH)
+    finally:
+        p.close()
+
+
+# --------------------------------------------------------------------------- bad input
+
+
+def _set(msg: PoseStamped, **fields: float | str) -> PoseStamped:
+    for dotted, value in fields.items():
+        obj = msg
+        *parents, last = dotted.split("__")
+        for name in parents:
+            obj = getattr(obj, name)
+        setattr(obj, last, value)
+    return msg
+
+
+def _tilted(theta: float, axis: str, angle: float) -> PoseStamped:
+    """Pose at GOAL rotated by ``angle`` about body ``axis`` ('x' roll, 'y' pitch) after yaw ``theta``."""
+    msg = pose_msg(*GOAL[:2], theta)
+    cz, sz = math.cos(theta / 2), math.sin(theta / 2)
+    ca, sa = math.cos(angle / 2), math.sin(angle / 2)
+    # q = q_yaw * q_axis
+    if axis == "x":
+        q = (cz * sa, sz * sa, sz * ca, cz * ca)
+    else:
+        q = (-sz * sa, cz * sa, sz * ca, cz * ca)
+    o = msg.pose.orientation
+    o.x, o.y, o.z, o.w = (float(c) for c in q)
+    return msg
+
+
+def _bad(start=None, goal=None, length=LENGTH):
+    return (start or pose_msg(*START), goal or pose_msg(*GOAL), length)
+
+
+BAD_INPUTS = {
+    "start_x_nan": (
+        *_bad(start=_set(pose_msg(*START), pose__position__x=math.nan)),
+        R.INVALID_INPUT,
+        "start.pose.position.x",
+    ),
+    "goal_y_inf": (
+        *_bad(goal=_set(pose_msg(*GOAL), pose__position__y=math.inf)),
+        R.INVALID_INPUT,
+        "goal.pose.position.y",
+    ),
+    "start_zero_quaternion": (
+        *_bad(start=_set(pose_msg(*START), pose__orientation__w=0.0)),
+        R.INVALID_INPUT,
+        "zero quaternion",
+    ),
+    "goal_quaternion_not_normalised": (
+        *_bad(
+            goal=_set(
+                pose_msg(*GOAL),
+                pose__orientation__w=1.02 * math.cos(GOAL[2] / 2),
+                pose__orientation__z=1.02 * math.sin(GOAL[2] / 2),
+            )
+        ),
+        R.INVALID_INPUT,
+        "not normalised",
+    ),
+    "goal_quaternion_nan": (
+        *_bad(goal=_set(pose_msg(*GOAL), pose__orientation__x=math.nan)),
+        R.INVALID_INPUT,
+        "finite",
+    ),
+    "goal_roll": (*_bad(goal=_tilted(GOAL[2], "x", 0.3)), R.INVALID_INPUT, "not planar"),
+    "goal_pitch": (*_bad(goal=_tilted(GOAL[2], "y", -0.05)), R.INVALID_INPUT, "not planar"),
+    "start_frame_empty": (*_bad(start=pose_msg(*START, frame="")), R.INVALID_INPUT, "empty"),
+    "goal_frame_leading_slash": (*_bad(goal=pose_msg(*GOAL, frame="/map")), R.INVALID_INPUT, "leading slash"),
+    "frames_differ": (*_bad(goal=pose_msg(*GOAL, frame="odom")), R.FRAME_MISMATCH, "odom"),
+    "length_nan": (*_bad(length=math.nan), R.INVALID_INPUT, "desired_length"),
+    "length_inf": (*_bad(length=math.inf), R.INVALID_INPUT, "desired_length"),
+    "length_zero": (*_bad(length=0.0), R.INVALID_INPUT, "desired_length"),
+    "length_negative": (*_bad(length=-1.0), R.INVALID_INPUT, "desired_length"),
+    "length_unreachable": (
+        *_bad(length=reachable_lengths(START, GOAL, 1.0).l_m * 0.5),
+        R.INFEASIBLE_LENGTH,
+        format_intervals(reachable_lengths(START, GOAL, 1.0).intervals),
+    ),
+}
+
+
+def _request(start: PoseStamped, goal: PoseStamped, length: float, objective: str = "") -> ComputePath.Request:
+    return ComputePath.Request(start=start, goal=goal, desired_length=float(length), objective=objective)
+
+
+@pytest.fixture(scope="module")
+def service_planner(ros):
+    """One planner for the stateless service tests."""
+    p = Planner(ros, {"minimum_turning_radius": 1.0})
+    yield p
+    p.close()
+
+
+def compute(p: Planner, request: ComputePath.Request) -> ComputePath.Response:
+    return p.ros.call(ComputePath, f"{p.fqn}/compute_path", request)
+
+
+@pytest.mark.parametrize("case", list(BAD_INPUTS))
+def test_bad_input_service(service_planner: Planner, case: str) -> None:
+    start, goal, length, code, text = BAD_INPUTS[case]
+    resp = compute(service_planner, _request(start, goal, length))
+    assert resp.error_code == code, resp.error_msg
+    assert text in resp.error_msg
+    assert not resp.path.poses and not resp.trajectory.segments
+    if code == R.INFEASIBLE_LENGTH:
+        intervals = reachable_lengths(START, GOAL, 1.0).intervals
+        assert [(i.lower, i.upper) for i in resp.reachable] == [pytest.approx(iv) for iv in intervals]
+
+
+@pytest.mark.parametrize("case", list(BAD_INPUTS))
+def test_bad_input_topics_clear_and_recover(planner: Planner, case: str) -> None:
+    start, goal, length, _code, text = BAD_INPUTS[case]
+    planner.send(start, goal, length)
+    st = planner.status(lambda s: s.level == DiagnosticStatus.WARN)
+    assert text in values(st)["last_error"] and text in st.message
+    assert planner.path.wait_for(lambda m: not m.poses).header.frame_id in ("map", "")
+    lone = planner.markers.wait_for(lambda m: len(m.markers) == 1)
+    assert lone.markers[0].action == Marker.DELETEALL and lone.markers[0].ns == ""
+    assert planner.traj.wait_for(lambda m: not m.segments).word == ""
+    assert stamp_ns(lone.markers[0].header.stamp) > 0
+    # the next good input is planned normally
+    planner.send(pose_msg(*START), pose_msg(*GOAL), LENGTH)
+    check_plan(*planner.wait_plan(LENGTH), START, GOAL, LENGTH)
+    planner.status(lambda s: s.level == DiagnosticStatus.OK and values(s)["word"] != "")
+
+
+def test_slightly_unnormalised_quaternion_is_accepted(service_planner: Planner) -> None:
+    goal = _set(
+        pose_msg(*GOAL),
+        pose__orientation__w=1.002 * math.cos(GOAL[2] / 2),
+        pose__orientation__z=1.002 * math.sin(GOAL[2] / 2),
+    )
+    resp = compute(service_planner, _request(pose_msg(*START), goal, LENGTH))
+    assert resp.error_code == R.NONE, resp.error_msg
+    assert_valid_path(TrajectoryView(resp.trajectory), START, GOAL, LENGTH, 1.0)
+
+
+def test_global_frame_mismatch(ros: RosEnv) -> None:
+    p = Planner(ros, {"global_frame": "map"})
+    try:
+        odom = (pose_msg(*START, frame="odom"), pose_msg(*GOAL, frame="odom"))
+        resp = compute(p, _request(*odom, LENGTH))
+        assert resp.error_code == R.FRAME_MISMATCH and "global_frame" in resp.error_msg
+        assert compute(p, _request(pose_msg(*START), pose_msg(*GOAL), LENGTH)).error_code == R.NONE
+        p.send(*odom, LENGTH)
+        assert "global_frame" in values(p.status(lambda s: s.level == DiagnosticStatus.WARN))["last_error"]
+        p.path.wait_for(lambda m: not m.poses)
+    finally:
+        p.close()
+
+
+def test_clear_on_failure_false_keeps_last_plan(ros: RosEnv) -> None:
+    p = Planner(ros, {"clear_on_failure": False})
+    try:
+        p.send(pose_msg(*START), pose_msg(*GOAL), LENGTH)
+        p.wait_plan(LENGTH)
+        p.send(length=-1.0)
+        p.status(lambda s: s.level == DiagnosticStatus.WARN)
+        p.send(length=LENGTH + 1.0)
+        p.wait_plan(LENGTH + 1.0)
+        assert all(m.poses for m in p.path.snapshot()), "an empty path was published"
+        assert all(len(m.markers) > 1 for m in p.markers.snapshot())
+    finally:
+        p.close()
+
+
+def test_unexpected_exception_is_unknown_and_node_survives(planner: Planner, monkeypatch) -> None:
+    def boom(*args, **kwargs):
+        raise RuntimeError("boom")
+
+    monkeypatch.setattr(node_module, "plan", boom)
+    resp = compute(planner, _request(pose_msg(*START), pose_msg(*GOAL), LENGTH))
+    assert resp.error_code == R.UNKNOWN and "boom" in resp.error_msg
+    planner.send(pose_msg(*START), pose_msg(*GOAL), LENGTH)
+    assert "boom" in values(planner.status(lambda s: s.level == DiagnosticStatus.WARN))["last_error"]
+    planner.path.wait_for(lambda m: not m.poses)
+    # a failure outside the planning call (while publishing) is caught too
+    monkeypatch.undo()
+    monkeypatch.setattr(node_module.convert, "markers_from_trajectory", boom)
+    n = len(planner.path.snapshot())
+    planner.send(length=LENGTH + 0.5)
+    planner.status(lambda s: "boom" in s.message)
+    planner.path.wait_for(lambda m: not m.poses, after=n)  # nothing half-published: the path is cleared
+    monkeypatch.undo()
+    planner.send(length=LENGTH + 1.0)
+    check_plan(*planner.wait_plan(LENGTH + 1.0), START, GOAL, LENGTH + 1.0)
+
+
+# --------------------------------------------------------------------------- services
+
+
+def test_compute_path_service(service_planner: Planner) -> None:
+    resp = compute(service_planner, _request(pose_msg(*START), pose_msg(*GOAL), LENGTH))
+    assert resp.error_code == R.NONE and resp.error_msg == ""
+    check_sampled_path(resp.path, START, GOAL, LENGTH, 1.0, STEP, "map")
+    assert_valid_path(TrajectoryView(resp.trajectory), START, GOAL, LENGTH, 1.0)
+    assert stamp_ns(resp.path.header.stamp) > 0
+    intervals = reachable_lengths(START, GOAL, 1.0).intervals
+    assert [(i.lower, i.upper) for i in resp.reachable] == [pytest.approx(iv) for iv in intervals]
+    smooth = compute(service_planner, _request(pose_msg(*START), pose_msg(*GOAL), LENGTH, "smoothest"))
+    assert smooth.error_code == R.NONE
+    assert_valid_path(TrajectoryView(smooth.trajectory), START, GOAL, LENGTH, 1.0)
+    bogus = compute(service_planner, _request(pose_msg(*START), pose_msg(*GOAL), LENGTH, "bogus"))
+    assert bogus.error_code == R.INVALID_INPUT and "objective" in bogus.error_msg
+
+
+def test_long_path_is_sampled_coarser(service_planner: Planner, monkeypatch) -> None:
+    monkeypatch.setattr(node_module, "MAX_PATH_POSES", 40)
+    resp = compute(service_planner, _request(pose_msg(*START), pose_msg(*GOAL), LENGTH))
+    assert resp.error_code == R.NONE and 3 <= len(resp.path.poses) <= 40
+    step = LENGTH / (40 - 4)
+    check_sampled_path(resp.path, START, GOAL, LENGTH, 1.0, step, "map")
+
+
+def _reach_request(start=START, goal=GOAL, r_min=0.0, frame="map", goal_frame=None):
+    return GetReachableLengths.Request(
+        start=pose_msg(*start, frame=frame), goal=pose_msg(*goal, frame=goal_frame or frame), r_min=float(r_min)
+    )
+
+
+@pytest.mark.parametrize(
+    ("start", "goal", "r_min"),
+    [(START, GOAL, 0.0), (START, (0.5, 0.2, 3.0), 0.0), (START, (5.0, 0.0, 0.0), 2.0), (START, START, 0.0)],
+)
+def test_get_reachable_lengths_service(service_planner: Planner, start, goal, r_min) -> None:
+    resp = service_planner.ros.call(
+        GetReachableLengths, f"{service_planner.fqn}/get_reachable_lengths", _reach_request(start, goal, r_min)
+    )
+    assert resp.error_code == R.NONE, resp.error_msg
+    expected = reachable_lengths(start, goal, r_min or 1.0)
+    assert resp.reachability_class == expected.reachability_class
+    assert list(resp.sets) == list(expected.sets)
+    assert resp.shortest_word == expected.shortest.word
+    assert resp.shortest_length == pytest.approx(expected.shortest.length)
+    for got, want in ((resp.l1, expected.l1), (resp.l2, expected.l2)):
+        assert math.isnan(got) if want is None else got == pytest.approx(want)
+    assert [(i.lower, i.upper) for i in resp.reachable] == [pytest.approx(iv) for iv in expected.intervals]
+
+
+@pytest.mark.parametrize(
+    ("request_kwargs", "code"),
+    [
+        ({"r_min": -1.0}, R.INVALID_INPUT),
+        ({"r_min": math.nan}, R.INVALID_INPUT),
+        ({"frame": ""}, R.INVALID_INPUT),
+        ({"goal_frame": "odom"}, R.FRAME_MISMATCH),
+    ],
+)
+def test_get_reachable_lengths_refusals(service_planner: Planner, request_kwargs, code) -> None:
+    resp = service_planner.ros.call(
+        GetReachableLengths, f"{service_planner.fqn}/get_reachable_lengths", _reach_request(**request_kwargs)
+    )
+    assert resp.error_code == code and resp.error_msg
+
+
+# --------------------------------------------------------------------------- parameters
+
+
+@pytest.mark.parametrize(
+    ("name", "value"),
+    [
+        ("minimum_turning_radius", -1.0),
+        ("minimum_turning_radius", 0.0),
+        ("minimum_turning_radius", math.nan),
+        ("minimum_turning_radius", math.inf),
+        ("minimum_turning_radius", "abc"),
+        ("minimum_turning_radius", 2),
+        ("path_resolution", 0.0),
+        ("path_resolution", -0.1),
+        ("speed", 0.0),
+        ("objective", "fastest"),
+        ("objective", 3.0),
+        ("global_frame", "/map"),
+        ("clear_on_failure", "yes"),
+    ],
+)
+def test_invalid_parameters_are_refused(service_planner: Planner, name: str, value) -> None:
+    node = service_planner.node
+    before = node.get_parameter(name).value
+    (result,) = node.set_parameters([Parameter(name, value=value)])
+    assert not result.successful and result.reason
+    assert node.get_parameter(name).value == before
+    assert node.config.r_min == 1.0
+
+
+def test_parameter_descriptors_and_valid_change(ros: RosEnv) -> None:
+    p = Planner(ros)
+    try:
+        node = p.node
+        for name in ("minimum_turning_radius", "path_resolution", "speed"):
+            desc = node.describe_parameter(name)
+            assert desc.description and desc.floating_point_range and desc.floating_point_range[0].from_value > 0
+        assert node.describe_parameter("objective").additional_constraints
+        defaults = {n: node.get_parameter(n).value for n in node_module.PARAMETERS}
+        assert defaults == {
+            "minimum_turning_radius": 1.0,
+            "path_resolution": 0.05,
+            "global_frame": "",
+            "objective": "paper",
+            "clear_on_failure": True,
+            "speed": 1.0,
+        }
+        ok = node.set_parameters(
+            [
+                Parameter("path_resolution", value=0.1),
+                Parameter("global_frame", value="odom"),
+                Parameter("objective", value="smoothest"),
+            ]
+        )
+        assert all(r.successful for r in ok)
+        assert node.config.path_resolution == 0.1 and node.config.global_frame == "odom"
+    finally:
+        p.close()
+
+
+def test_invalid_initial_parameter_refuses_to_start(ros: RosEnv) -> None:
+    with pytest.raises(Exception, match="objective"):
+        CCCPlannerNode(
+            context=ros.context,
+            namespace=unique_namespace(),
+            parameter_overrides=[Parameter("objective", value="fastest")],
+        )
+
+
+# --------------------------------------------------------------------------- time
+
+
+def test_arrival_time(ros: RosEnv) -> None:
+    speed = 2.0
+    p = Planner(ros, {"speed": speed})
+    try:
+        t0 = 10_000_000_000
+        arrival = LENGTH / speed
+        p.pub("start_pose", pose_msg(*START, stamp_ns=t0))
+        p.send(goal=pose_msg(*GOAL))
+        p.pub("desired_arrival_time", Float64(data=arrival))
+        path, markers, traj = p.wait_plan(LENGTH)
+        check_plan(path, markers, traj, START, GOAL, LENGTH)
+        stamps = [stamp_ns(ps.header.stamp) for ps in path.poses]
+        assert stamps[0] == t0 and abs(stamps[-1] - (t0 + arrival * 1e9)) <= 2
+        assert all(a < b for a, b in zip(stamps, stamps[1:]))
+        assert float(values(p.status(lambda s: values(s)["word"]))["desired_arrival_time"]) == arrival
+        # unreachable arrival time: the refusal speaks in seconds
+        too_soon = reachable_lengths(START, GOAL, 1.0).l_m * 0.5 / speed
+        p.pub("desired_arrival_time", Float64(data=too_soon))
+        st = p.status(lambda s: s.level == DiagnosticStatus.WARN)
+        assert "arrival time" in st.message and " s" in st.message
+        p.pub("desired_arrival_time", Float64(data=-1.0))
+        p.status(lambda s: "desired_arrival_time" in s.message)
+    finally:
+        p.close()
+
+
+def _publish_clock(p: Planner, t_ns: int) -> None:
+    """Publish /clock = ``t_ns`` until the node's clock reads it (the node's /clock subscription is best effort,
+    so a single message may be lost right after matching; a simulator or bag publishes a stream anyway)."""
+    msg = Clock()
+    msg.clock.sec, msg.clock.nanosec = int(t_ns // 1_000_000_000), int(t_ns % 1_000_000_000)
+
+    def published_and_seen() -> bool:
+        p.pub("clock", msg)
+        return p.node.get_clock().now().nanoseconds == t_ns
+
+    assert wait_for(published_and_seen, poll=0.02)
+
+
+def test_sim_time_stamps_are_sim_time(ros: RosEnv) -> None:
+    p = Planner(ros, sim_time=True)
+    try:
+        _publish_clock(p, 200_000_000_000)
+        p.send(pose_msg(*START), pose_msg(*GOAL), LENGTH)
+        path, markers, traj = p.wait_plan(LENGTH)
+        assert stamp_ns(path.header.stamp) == 200_000_000_000
+        assert all(stamp_ns(ps.header.stamp) == 200_000_000_000 for ps in path.poses)
+        resp = compute(p, _request(pose_msg(*START), pose_msg(*GOAL), LENGTH))
+        assert stamp_ns(resp.path.header.stamp) == 200_000_000_000
+    finally:
+        p.close()
+
+
+def test_sim_time_before_clock_uses_input_stamp(ros: RosEnv) -> None:
+    p = Planner(ros, sim_time=True)
+    try:
+        t = 50_000_000_000
+        p.send(pose_msg(*START, stamp_ns=t), pose_msg(*GOAL, stamp_ns=t - 5), LENGTH)
+        path, _, _ = p.wait_plan(LENGTH)
+        assert stamp_ns(path.header.stamp) == t
+        resp = compute(p, _request(pose_msg(*START, stamp_ns=t), pose_msg(*GOAL), LENGTH))
+        assert resp.error_code == R.NONE and stamp_ns(resp.path.header.stamp) == t
+        # no time at all: the service refuses rather than stamping 0
+        resp = compute(p, _request(pose_msg(*START), pose_msg(*GOAL), LENGTH))
+        assert resp.error_code == R.UNKNOWN and "clock" in resp.error_msg
+    finally:
+        p.close()
+
+
+def test_sim_time_without_any_time_waits_for_clock(ros: RosEnv) -> None:
+    p = Planner(ros, sim_time=True)
+    try:
+        p.send(pose_msg(*START), pose_msg(*GOAL), LENGTH)
+        assert wait_for(lambda: p.node._inputs_complete() and p.node._clock_poll is not None)
+        assert not p.path.snapshot(), "planned although there is no time to stamp with"
+        _publish_clock(p, 7_000_000_000)
+        path, _, _ = p.wait_plan(LENGTH)
+        assert stamp_ns(path.header.stamp) == 7_000_000_000
+        assert all(stamp_ns(m.header.stamp) > 0 for m in p.path.snapshot())
+        for arr in p.diag.snapshot():
+            assert stamp_ns(arr.header.stamp) > 0 or all(s.hardware_id != p.fqn for s in arr.status)
+    finally:
+        p.close()

@@ -1,0 +1,155 @@
+"""Message <-> core conversion and validation (ccc_planner.ros.convert); no ROS graph needed."""
+
+from __future__ import annotations
+
+import math
+import os
+
+import pytest
+
+os.environ.setdefault("ROS_PYTHON_CHECK_FIELDS", "1")
+
+from geometry_msgs.msg import Quaternion  # noqa: E402
+from std_msgs.msg import Header  # noqa: E402
+from visualization_msgs.msg import Marker  # noqa: E402
+
+from ccc_planner.errors import InvalidInputError, UnreachableLengthError  # noqa: E402
+from ccc_planner.geometry import Pose, Trajectory, arc_segment, straight_segment  # noqa: E402
+from ccc_planner.ros import convert  # noqa: E402
+
+pytestmark = pytest.mark.ros
+
+
+def _q(x: float, y: float, z: float, w: float) -> Quaternion:
+    return Quaternion(x=float(x), y=float(y), z=float(z), w=float(w))
+
+
+def _axis_angle(axis: tuple[float, float, float], angle: float) -> Quaternion:
+    s = math.sin(0.5 * angle)
+    return _q(axis[0] * s, axis[1] * s, axis[2] * s, math.cos(0.5 * angle))
+
+
+@pytest.mark.parametrize("theta", [0.0, 0.5, -2.0, math.pi - 1e-9, -math.pi + 1e-9, 3.0])
+def test_yaw_roundtrip(theta: float) -> None:
+    assert convert.yaw_from_quaternion(convert.quaternion_from_yaw(theta), "q") == pytest.approx(theta, abs=1e-12)
+
+
+def test_yaw_of_negative_w_and_small_norm_error_is_normalised() -> None:
+    q = convert.quaternion_from_yaw(1.0)
+    scaled = _q(0.0, 0.0, -q.z * 1.004, -q.w * 1.004)  # same rotation, |q|^2 = 1.008 < 1 + 1e-2
+    assert convert.yaw_from_quaternion(scaled, "q") == pytest.approx(1.0, abs=1e-12)
+
+
+def test_tiny_tilt_is_accepted() -> None:
+    assert convert.yaw_from_quaternion(_axis_angle((1.0, 0.0, 0.0), 1e-4), "q") == pytest.approx(0.0, abs=1e-6)
+
+
+@pytest.mark.parametrize(
+    ("q", "reason"),
+    [
+        (_q(0, 0, 0, 0), "zero quaternion"),
+        (_q(0, 0, 0, 1.01), "not normalised"),  # |q|^2 = 1.0201
+        (_q(0, 0, 0, 0.99), "not normalised"),  # |q|^2 = 0.9801
+        (_q(0, 0, math.nan, 1), "finite"),
+        (_q(0, 0, 0, math.inf), "finite"),
+        (_axis_angle((1.0, 0.0, 0.0), 0.2), "not planar"),  # roll
+        (_axis_angle((0.0, 1.0, 0.0), -0.05), "not planar"),  # pitch
+        (_axis_angle((1.0, 0.0, 0.0), math.pi), "not planar"),  # upside down
+    ],
+)
+def test_bad_quaternions_are_refused(q: Quaternion, reason: str) -> None:
+    with pytest.raises(InvalidInputError, match=reason):
+        convert.yaw_from_quaternion(q, "start.pose.orientation")
+
+
+@pytest.mark.parametrize(("frame", "reason"), [("", "empty"), ("/map", "leading slash")])
+def test_bad_frames(frame: str, reason: str) -> None:
+    with pytest.raises(InvalidInputError, match=reason):
+        convert.validate_frame_id(frame, "start.header.frame_id")
+
+
+def test_resolve_frame() -> None:
+    assert convert.resolve_frame("map", "map") == "map"
+    assert convert.resolve_frame("odom", "odom", "odom") == "odom"
+    with pytest.raises(convert.FrameMismatchError):
+        convert.resolve_frame("map", "odom")
+    with pytest.raises(convert.FrameMismatchError):
+        convert.resolve_frame("odom", "odom", "map")
+    assert convert.validate_global_frame("") == ""
+    with pytest.raises(InvalidInputError):
+        convert.validate_global_frame("/map")
+
+
+@pytest.mark.parametrize("value", [math.nan, math.inf, -math.inf, 0.0, -1.0])
+def test_positive_finite_refuses(value: float) -> None:
+    with pytest.raises(InvalidInputError):
+        convert.positive_finite(value, "desired_length", "m")
+
+
+def test_error_codes() -> None:
+    assert convert.error_code(None) == convert.ERROR_NONE
+    assert convert.error_code(InvalidInputError("x", 1, "bad")) == convert.ERROR_INVALID_INPUT
+    assert convert.error_code(convert.FrameMismatchError("f", "a", "bad")) == convert.ERROR_FRAME_MISMATCH
+    assert convert.error_code(UnreachableLengthError(1.0, [(2.0, math.inf)])) == convert.ERROR_INFEASIBLE_LENGTH
+    assert convert.error_code(RuntimeError("boom")) == convert.ERROR_UNKNOWN
+    assert "RuntimeError" in convert.error_text(RuntimeError("boom"))
+
+
+def _hand_made_trajectory() -> Trajectory:
+    """L (quarter turn, r=1), S (1 m), R (quarter turn, r=2): positions follow from geometry.py only."""
+    a = arc_segment(Pose(0.0, 0.0, 0.0), 1.0, math.pi / 2)
+    b = straight_segment(a.end, 1.0)
+    c = arc_segment(b.end, -2.0, math.pi / 2)
+    segs = (a, b, c)
+    return Trajectory(
+        word="LSR",
+        segments=segs,
+        start=a.start,
+        goal=c.end,
+        length=sum(s.length for s in segs),
+        desired_length=sum(s.length for s in segs),
+        r_min=1.0,
+        r1=1.0,
+        r2=math.inf,
+        r3=-2.0,
+        k=math.pi / 2,
+        changeover_points=(a.end[:2], b.end[:2]),
+    )
+
+
+def test_trajectory_to_msg() -> None:
+    traj = _hand_made_trajectory()
+    msg = convert.trajectory_to_msg(traj, Header(frame_id="map"))
+    assert msg.word == "LSR" and msg.header.frame_id == "map"
+    assert msg.length == pytest.approx(traj.length) and msg.r2 == math.inf and msg.r3 == -2.0
+    assert [s.signed_radius for s in msg.segments] == [1.0, 0.0, -2.0]
+    assert msg.segments[0].center.y == pytest.approx(1.0)
+    assert (msg.segments[2].end_x, msg.segments[2].end_y) == pytest.approx(traj.goal[:2])
+    assert [(p.x, p.y) for p in msg.changeover_points] == [pytest.approx(p) for p in traj.changeover_points]
+
+
+def test_markers() -> None:
+    traj = _hand_made_trajectory()
+    arr = convert.markers_from_trajectory(traj, Header(frame_id="map"))
+    first, rest = arr.markers[0], arr.markers[1:]
+    assert first.action == Marker.DELETEALL and first.ns == ""
+    spheres = [m for m in rest if m.ns == convert.CHANGEOVER_NS]
+    circles = [m for m in rest if m.ns == convert.CIRCLES_NS]
+    assert len(spheres) == 2 and all(m.type == Marker.SPHERE for m in spheres)
+    assert len(circles) == 2 and all(m.type == Marker.LINE_STRIP for m in circles)  # the straight has none
+    assert all(m.pose.orientation.w == 1.0 for m in rest)
+    arcs = [traj.segments[0], traj.segments[2]]
+    for marker, arc in zip(circles, arcs):
+        dists = [math.dist((q.x, q.y), arc.center) for q in marker.points]
+        assert dists == pytest.approx([abs(arc.signed_radius)] * len(dists))
+    assert len(convert.clear_markers(Header()).markers) == 1
+
+
+def test_cleared_trajectory() -> None:
+    msg = convert.cleared_trajectory_msg(Header(frame_id="map"), math.inf, 1.0)
+    assert msg.word == "" and not msg.segments and msg.length == 0.0 and math.isnan(msg.desired_length)
+
+
+def test_intervals_to_msg() -> None:
+    out = convert.intervals_to_msg([(1.0, 2.0), (3, math.inf)])
+    assert [(i.lower, i.upper) for i in out] == [(1.0, 2.0), (3.0, math.inf)]
