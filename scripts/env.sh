@@ -62,8 +62,10 @@ fi
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
 
-# 5. keep run-time droppings inside the checkout: rcl's log files (default ~/.ros/log)
-#    and matplotlib's font cache (default ~/.cache/matplotlib); headless plots by default.
+# 5. keep run-time droppings inside the checkout: rcl's log files (default ~/.ros/log),
+#    anything else ROS keeps under ROS_HOME (default ~/.ros) and matplotlib's font cache
+#    (default ~/.cache/matplotlib); headless plots by default. log/ is gitignored.
+export ROS_HOME="${ROS_HOME:-$CCC_PLANNER_ROOT/log/ros_home}"
 export ROS_LOG_DIR="${ROS_LOG_DIR:-$CCC_PLANNER_ROOT/log/ros}"
 export MPLCONFIGDIR="${MPLCONFIGDIR:-$CCC_PLANNER_ROOT/.cache/matplotlib}"
 if [ -z "${DISPLAY:-}" ] && [ -z "${WAYLAND_DISPLAY:-}" ]; then

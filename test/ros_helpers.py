@@ -15,7 +15,7 @@ import threading
 import time
 import traceback
 import zlib
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 os.environ.setdefault("ROS_PYTHON_CHECK_FIELDS", "1")
@@ -275,6 +275,52 @@ def check_sampled_path(
         assert abs(wrap(chord_dir - mean_heading)) < 1e-6, f"pose {i} orientation is not the path heading"
     for p in poses:
         assert p.header.frame_id == frame
+
+
+def pose_tuple(msg: Any) -> tuple[float, float, float, str] | None:
+    """(x [m], y [m], yaw [rad], frame) of a PoseStamped as the node reads it; ``None`` if not finite.
+
+    The yaw formula is invariant under scaling of the quaternion, like the node's normalisation.
+    """
+    p, q = msg.pose.position, msg.pose.orientation
+    values = (p.x, p.y, q.x, q.y, q.z, q.w)
+    if not all(math.isfinite(v) for v in values):
+        return None
+    yaw = math.atan2(2.0 * (q.w * q.z + q.x * q.y), q.w * q.w + q.x * q.x - q.y * q.y - q.z * q.z)
+    return (float(p.x), float(p.y), yaw, msg.header.frame_id)
+
+
+def check_path_from_inputs(
+    path: Any,
+    starts: Sequence[tuple[float, float, float, str]],
+    goals: Sequence[tuple[float, float, float, str]],
+    lengths: Sequence[float],
+    r_min: float,
+    step: float,
+) -> tuple[tuple, tuple, float]:
+    """Assert ``path`` passes :func:`check_sampled_path` for some start, goal (same frame) and length sent.
+
+    For harnesses that cannot tell which of their inputs a received Path answers (every new input
+    replans); returns the matching ``(start, goal, length)``.
+    """
+    failures: list[str] = []
+    for start in dict.fromkeys(starts):
+        for goal in dict.fromkeys(goals):
+            if goal[3] != start[3]:
+                continue
+            for length in dict.fromkeys(lengths):
+                if not (math.isfinite(length) and length > 0):
+                    continue
+                try:
+                    check_sampled_path(path, start[:3], goal[:3], length, r_min, step, start[3])
+                except AssertionError as exc:
+                    failures.append(f"{start} -> {goal}, L={length}: {(str(exc) or repr(exc)).splitlines()[0]}")
+                else:
+                    return start, goal, length
+    raise AssertionError(
+        f"a received Path ({len(path.poses)} poses, frame {path.header.frame_id!r}) matches none of the inputs sent: "
+        + "; ".join(failures[:6])
+    )
 
 
 class _Seg:

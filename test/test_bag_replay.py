@@ -119,6 +119,12 @@ def test_replay_sample_bag_through_the_node(
     assert expected == ["plan" if k == "plan" else "refuse" for k in kinds]
     with Reader(result.recorded) as reader:
         durability = {c.topic.rsplit("/", 1)[-1]: c.ext.offered_qos_profiles[0].durability for c in reader.connections}
+        counts = {c.topic.rsplit("/", 1)[-1]: c.msgcount for c in reader.connections}
+    # every recorded output is one of the outcomes checked below: exactly one of each per request
+    n = len(result.requests)
+    assert {k: counts[k] for k in ("path", "changeover_markers", "trajectory")} == {
+        "path": n, "changeover_markers": n, "trajectory": n,
+    }, counts
     assert durability == {
         "path": QosDurability.TRANSIENT_LOCAL, "changeover_markers": QosDurability.TRANSIENT_LOCAL,
         "trajectory": QosDurability.TRANSIENT_LOCAL, "diagnostics": QosDurability.VOLATILE,

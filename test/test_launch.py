@@ -1,12 +1,17 @@
 """The launch file and the params file, tested as far as possible without the ``launch`` package (not on PyPI):
-the launch file is parsed with ``ast``; the params file is loaded into a real node and compared with the
-parameters the node declares."""
+the launch file is parsed with ``ast`` and also *executed* against a minimal recording fake of ``launch`` /
+``launch_ros`` (only the classes it imports), so its ``generate_launch_description()`` really runs with the
+real ament index; the params file is loaded into a real node and compared with the parameters the node
+declares. What the fake cannot show is that real ``ros2 launch`` accepts the description."""
 
 from __future__ import annotations
 
 import ast
+import importlib.util
 import math
 import os
+import sys
+import types
 from pathlib import Path as FsPath
 
 import pytest
@@ -14,7 +19,7 @@ import pytest
 os.environ.setdefault("ROS_PYTHON_CHECK_FIELDS", "1")
 
 import yaml  # noqa: E402
-from ament_index_python.packages import get_package_share_directory  # noqa: E402
+from ament_index_python.packages import get_package_prefix, get_package_share_directory  # noqa: E402
 from ros_helpers import RosEnv, unique_namespace  # noqa: E402
 
 from ccc_planner.ros.node import NODE_NAME, PARAMETERS, CCCPlannerNode  # noqa: E402
@@ -134,3 +139,62 @@ def test_params_file_values_are_applied(ros: RosEnv) -> None:
                 assert got == value, name
     finally:
         node.destroy_node()
+
+
+# --------------------------------------------------------------------------- running it against a fake launch
+
+
+class _Recorded:
+    """A fake launch entity: remembers its constructor arguments."""
+
+    def __init__(self, *args: object, **kwargs: object) -> None:
+        self.args = args
+        self.kwargs = kwargs
+
+
+def _fake_launch_modules() -> dict[str, types.ModuleType]:
+    classes = {
+        "launch": ["LaunchDescription"],
+        "launch.actions": ["DeclareLaunchArgument"],
+        "launch.substitutions": ["LaunchConfiguration"],
+        "launch_ros": [],
+        "launch_ros.actions": ["Node"],
+    }
+    modules = {}
+    for name, members in classes.items():
+        mod = types.ModuleType(name)
+        for cls in members:
+            setattr(mod, cls, type(cls, (_Recorded,), {}))
+        modules[name] = mod
+    modules["launch"].actions = modules["launch.actions"]
+    modules["launch"].substitutions = modules["launch.substitutions"]
+    modules["launch_ros"].actions = modules["launch_ros.actions"]
+    return modules
+
+
+def test_launch_file_runs_against_a_fake_launch(monkeypatch: pytest.MonkeyPatch, ros_env: None) -> None:
+    for name, mod in _fake_launch_modules().items():
+        monkeypatch.setitem(sys.modules, name, mod)
+    # the installed copy is what `ros2 launch ccc_planner ccc_planner.launch.py` runs
+    installed = FsPath(get_package_share_directory("ccc_planner")) / "launch" / "ccc_planner.launch.py"
+    assert installed.read_text() == LAUNCH_FILE.read_text(), "installed launch file is stale: run `make setup`"
+    spec = importlib.util.spec_from_file_location("ccc_planner_launch_under_test", installed)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    desc = module.generate_launch_description()
+    assert type(desc).__name__ == "LaunchDescription"
+    (entities,) = desc.args
+    declares = [e for e in entities if type(e).__name__ == "DeclareLaunchArgument"]
+    nodes = [e for e in entities if type(e).__name__ == "Node"]
+    assert len(declares) == 1 and len(nodes) == 1 and len(entities) == 2
+    (arg,) = declares
+    assert arg.args == ("params_file",)
+    default = FsPath(arg.kwargs["default_value"])
+    assert default == FsPath(get_package_share_directory("ccc_planner")) / "config" / "ccc_planner.yaml"
+    assert default.is_file() and default.read_text() == PARAMS_FILE.read_text()
+    node = nodes[0].kwargs
+    assert (node["package"], node["executable"], node["name"]) == ("ccc_planner", "ccc_planner_node", NODE_NAME)
+    exe = FsPath(get_package_prefix("ccc_planner")) / "lib" / node["package"] / node["executable"]
+    assert exe.is_file() and os.access(exe, os.X_OK), f"ros2 launch would not find {exe}"
+    (params,) = node["parameters"]
+    assert type(params).__name__ == "LaunchConfiguration" and params.args == ("params_file",)

@@ -19,13 +19,15 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped  # noqa: E402
 from nav_msgs.msg import Path  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
-from rclpy.qos import DurabilityPolicy, ReliabilityPolicy  # noqa: E402
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy  # noqa: E402
 from ros_helpers import (  # noqa: E402
     VOLATILE_QOS,
     RosEnv,
     TrajectoryView,
+    check_path_from_inputs,
     check_sampled_path,
     pose_msg,
+    pose_tuple,
     stamp_ns,
     unique_namespace,
     wait_for,
@@ -89,13 +91,49 @@ class Planner:
         for c in (self.path, self.markers, self.traj, self.diag):
             assert wait_for_publishers(c.subscription)
         self._pubs: dict[str, object] = {}
+        # everything sent and every accepted r_min / path_resolution, for the audit of received Paths
+        self.sent_starts: list[tuple] = []
+        self.sent_goals: list[tuple] = []
+        self.sent_lengths: list[float] = []
+        cfg = self.node.config
+        self.r_mins, self.steps = [cfg.r_min], [cfg.path_resolution]
+        self.node.add_post_set_parameters_callback(self._record_parameters)
+
+    def _record_parameters(self, params: list[Parameter]) -> None:
+        cfg = self.node.config
+        self.r_mins.append(cfg.r_min)
+        self.steps.append(cfg.path_resolution)
+
+    def _record(self, topic: str, msg: object) -> None:
+        if topic in ("start_pose", "initialpose", "goal_pose"):
+            stamped = msg if isinstance(msg, PoseStamped) else PoseStamped(header=msg.header, pose=msg.pose.pose)
+            pose = pose_tuple(stamped)
+            if pose is not None:
+                (self.sent_goals if topic == "goal_pose" else self.sent_starts).append(pose)
+        elif topic == "desired_length":
+            self.sent_lengths.append(msg.data)
+        elif topic == "desired_arrival_time":
+            self.sent_lengths.append(msg.data * self.node.config.speed)
 
     def pub(self, topic: str, msg: object) -> None:
         """Publish ``msg`` on the node's relative ``topic`` (publisher created and matched on first use)."""
         if topic not in self._pubs:
             msg_type = type(msg)
             self._pubs[topic] = self.ros.publisher(msg_type, f"{self.ns}/{topic}")
+        self._record(topic, msg)
         self._pubs[topic].publish(msg)
+
+    def audit_paths(self) -> int:
+        """Check every non-empty Path received so far (start, goal, desired length within the sampling bound,
+        heading orientations) against the inputs sent; returns how many were checked."""
+        checked = 0
+        for path in self.path.snapshot():
+            if path.poses:
+                check_path_from_inputs(
+                    path, self.sent_starts, self.sent_goals, self.sent_lengths, min(self.r_mins), max(self.steps)
+                )
+                checked += 1
+        return checked
 
     def send(
         self, start: PoseStamped | None = None, goal: PoseStamped | None = None, length: float | None = None
@@ -127,7 +165,13 @@ class Planner:
         return path, markers, traj
 
     def close(self) -> None:
-        """Destroy the planner node and this harness's probe entities (in the executor thread)."""
+        """Audit every received Path, then destroy the planner node and this harness's probe entities."""
+        try:
+            self.audit_paths()
+        finally:
+            self._destroy()
+
+    def _destroy(self) -> None:
         probe = self.ros.probe
 
         def destroy() -> None:
@@ -221,6 +265,25 @@ def test_every_new_input_replans(planner: Planner) -> None:
     planner.pub("initialpose", estimate)
     traj = planner.traj.wait_for(lambda m: m.segments and m.segments[0].start_x == -1.0, after=n)
     assert_valid_path(TrajectoryView(traj), new_start, new_goal, longer, 1.0)
+    path = planner.path.wait_for(lambda m: m.poses and stamp_ns(m.header.stamp) == stamp_ns(traj.header.stamp))
+    check_sampled_path(path, new_start, new_goal, longer, 1.0, STEP, "map")
+    assert planner.audit_paths() >= 4  # one Path per input once all were known
+
+
+def test_path_audit_rejects_a_wrong_path(service_planner: Planner) -> None:
+    """The shared checker every received Path goes through does catch a wrong start, goal or length."""
+    resp = compute(service_planner, _request(pose_msg(*START), pose_msg(*GOAL), LENGTH))
+    start, goal = (*START, "map"), (*GOAL, "map")
+    assert check_path_from_inputs(resp.path, [start], [goal], [LENGTH + 1.0, LENGTH], 1.0, STEP)[2] == LENGTH
+    for bad in (
+        ([(0.1, 0.0, 0.0, "map")], [goal], [LENGTH]),
+        ([start], [(3.0, 2.0, 0.0, "map")], [LENGTH]),
+        ([start], [goal], [LENGTH + 0.01]),
+        ([start], [goal], [LENGTH - 0.01]),
+        ([(*START, "odom")], [(*GOAL, "odom")], [LENGTH]),
+    ):
+        with pytest.raises(AssertionError, match="matches none"):
+            check_path_from_inputs(resp.path, *bad, 1.0, STEP)
 
 
 def test_waiting_status_before_inputs_complete(planner: Planner) -> None:
@@ -232,13 +295,37 @@ def test_waiting_status_before_inputs_complete(planner: Planner) -> None:
 def test_qos_volatile_inputs_and_late_subscriber_gets_latched_plan(ros: RosEnv, planner: Planner) -> None:
     planner.send(pose_msg(*START), pose_msg(*GOAL), LENGTH)
     planner.wait_plan(LENGTH)
-    for topic in ("start_pose", "goal_pose", "desired_length"):
+    inputs = {
+        "start_pose": "geometry_msgs/msg/PoseStamped",
+        "initialpose": "geometry_msgs/msg/PoseWithCovarianceStamped",
+        "goal_pose": "geometry_msgs/msg/PoseStamped",
+        "desired_length": "std_msgs/msg/Float64",
+        "desired_arrival_time": "std_msgs/msg/Float64",
+    }
+    outputs = {
+        "path": "nav_msgs/msg/Path",
+        "changeover_markers": "visualization_msgs/msg/MarkerArray",
+        "trajectory": "ccc_planner_msgs/msg/CCCTrajectory",
+    }
+    for topic, msg_type in inputs.items():
         (info,) = ros.probe.get_subscriptions_info_by_topic(f"{planner.ns}/{topic}")
+        assert info.topic_type == msg_type
         assert info.qos_profile.durability == DurabilityPolicy.VOLATILE
         assert info.qos_profile.reliability == ReliabilityPolicy.RELIABLE
-    for topic in ("path", "changeover_markers", "trajectory"):
+    for topic, msg_type in outputs.items():
         (info,) = ros.probe.get_publishers_info_by_topic(f"{planner.ns}/{topic}")
+        assert info.topic_type == msg_type
         assert info.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+        assert info.qos_profile.reliability == ReliabilityPolicy.RELIABLE
+    # depth is not carried by discovery: read it from the node's own endpoints
+    subs = {s.topic_name.rsplit("/", 1)[-1]: s.qos_profile for s in planner.node.subscriptions}
+    pubs = {p.topic_name.rsplit("/", 1)[-1]: p.qos_profile for p in planner.node.publishers}
+    for topic in inputs:
+        assert (subs[topic].history, subs[topic].depth) == (HistoryPolicy.KEEP_LAST, 10), topic
+    for topic in outputs:
+        assert (pubs[topic].history, pubs[topic].depth) == (HistoryPolicy.KEEP_LAST, 1), topic
+    diag = pubs["diagnostics"]
+    assert (diag.reliability, diag.durability) == (ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE)
     late_path = ros.collect(Path, f"{planner.ns}/path")
     late_markers = ros.collect(MarkerArray, f"{planner.ns}/changeover_markers")
     late_traj = ros.collect(CCCTrajectory, f"{planner.ns}/trajectory")
@@ -365,7 +452,14 @@ def service_planner(ros):
 
 
 def compute(p: Planner, request: ComputePath.Request) -> ComputePath.Response:
-    return p.ros.call(ComputePath, f"{p.fqn}/compute_path", request)
+    """Call ``~/compute_path``; a successful response's Path is checked against the request (shared checker)."""
+    resp = p.ros.call(ComputePath, f"{p.fqn}/compute_path", request)
+    if resp.error_code == R.NONE:
+        cfg = p.node.config
+        step = max(cfg.path_resolution, request.desired_length / (node_module.MAX_PATH_POSES - 4))
+        start, goal = pose_tuple(request.start), pose_tuple(request.goal)
+        check_path_from_inputs(resp.path, [start], [goal], [request.desired_length], cfg.r_min, step)
+    return resp
 
 
 @pytest.mark.parametrize("case", list(BAD_INPUTS))
@@ -612,12 +706,22 @@ def test_arrival_time(ros: RosEnv) -> None:
         stamps = [stamp_ns(ps.header.stamp) for ps in path.poses]
         assert stamps[0] == t0 and abs(stamps[-1] - (t0 + arrival * 1e9)) <= 2
         assert all(a < b for a, b in zip(stamps, stamps[1:]))
+        # every pose: start stamp + s / speed, s the arc length so far (the chords under-estimate it by at most
+        # step^3 / (24 r_min^2) each)
+        s = 0.0
+        for i, (prev, cur, t) in enumerate(zip(path.poses, path.poses[1:], stamps[1:]), start=1):
+            s += math.dist((prev.pose.position.x, prev.pose.position.y), (cur.pose.position.x, cur.pose.position.y))
+            assert -2e-9 <= (t - t0) / 1e9 - s / speed <= i * STEP**3 / 24 / speed + 2e-9, i
+        assert stamp_ns(path.header.stamp) > 0 and path.header.frame_id == "map"
         assert float(values(p.status(lambda s: values(s)["word"]))["desired_arrival_time"]) == arrival
         # unreachable arrival time: the refusal speaks in seconds
         too_soon = reachable_lengths(START, GOAL, 1.0).l_m * 0.5 / speed
         p.pub("desired_arrival_time", Float64(data=too_soon))
         st = p.status(lambda s: s.level == DiagnosticStatus.WARN)
         assert "arrival time" in st.message and " s" in st.message
+        # the reachable arrival times are the reachable lengths divided by the speed
+        lowest = reachable_lengths(START, GOAL, 1.0).intervals[0][0] / speed
+        assert f"reachable arrival times: [{lowest:.9g}, " in st.message, st.message
         p.pub("desired_arrival_time", Float64(data=-1.0))
         p.status(lambda s: "desired_arrival_time" in s.message)
     finally:

@@ -170,3 +170,28 @@ def test_trajectory_round_trips_between_two_nodes(ros_env):
         listener.destroy_node()
     finally:
         rclpy.shutdown(context=context)
+
+
+def test_ros_run_time_files_stay_inside_the_checkout(ros_env, tmp_path):
+    """Under scripts/env.sh (what `make test`, `make run` and `make demo` source) rcl logs into log/ros and
+    ROS_HOME is inside the repo: nothing lands in ~/.ros. Checked in a child process that logs for real."""
+    import subprocess
+    import sys
+
+    root = os.environ.get("CCC_PLANNER_ROOT")
+    assert root, "scripts/env.sh was not sourced (CCC_PLANNER_ROOT unset)"
+    assert Path(root).resolve() == ROOT
+    for var in ("ROS_LOG_DIR", "ROS_HOME"):
+        assert Path(os.environ[var]).resolve().is_relative_to(ROOT), f"{var}={os.environ[var]} is outside {ROOT}"
+    code = (
+        "import rclpy, rclpy.logging\n"
+        "rclpy.init()\n"
+        "n = rclpy.create_node('log_probe')\n"
+        "n.get_logger().info('hello')\n"
+        "print(rclpy.logging.get_logging_directory())\n"
+        "n.destroy_node(); rclpy.shutdown()\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=True)
+    log_dir = Path(out.stdout.strip().splitlines()[-1]).resolve()
+    assert log_dir.is_relative_to(ROOT) and log_dir.is_dir(), log_dir
+    assert not log_dir.is_relative_to(Path.home() / ".ros")

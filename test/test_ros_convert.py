@@ -153,3 +153,16 @@ def test_cleared_trajectory() -> None:
 def test_intervals_to_msg() -> None:
     out = convert.intervals_to_msg([(1.0, 2.0), (3, math.inf)])
     assert [(i.lower, i.upper) for i in out] == [(1.0, 2.0), (3.0, math.inf)]
+
+
+@pytest.mark.parametrize(("norm2", "accepted"), [(1.0099, True), (0.9901, True), (1.0101, False), (0.9899, False)])
+def test_quaternion_norm_tolerance_boundary(norm2: float, accepted: bool) -> None:
+    """|q|^2 - 1 >= 1e-2 (tf2's tolerance) is refused, anything closer to 1 is normalised."""
+    q = convert.quaternion_from_yaw(0.7)
+    s = math.sqrt(norm2)
+    scaled = _q(0.0, 0.0, q.z * s, q.w * s)
+    if accepted:
+        assert convert.yaw_from_quaternion(scaled, "q") == pytest.approx(0.7, abs=1e-12)
+    else:
+        with pytest.raises(InvalidInputError, match="not normalised"):
+            convert.yaw_from_quaternion(scaled, "q")

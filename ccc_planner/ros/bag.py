@@ -347,6 +347,7 @@ class _ClockPublisher:
         self.rate = rate
         self.wall_start = time.monotonic()
         self.next_tick = self.wall_start
+        self.last_ns = 0
 
     def start(self) -> None:
         """Restart wall time at the bag start and publish it."""
@@ -359,9 +360,15 @@ class _ClockPublisher:
         return self.bag_start_ns + round((wall - self.wall_start) * self.rate * NS_PER_S)
 
     def publish(self, bag_ns: int) -> None:
-        """Publish ``/clock`` = ``bag_ns`` [ns]."""
+        """Publish ``/clock`` = ``bag_ns`` [ns], never earlier than a value already published.
+
+        Sim time must not jump backwards (nodes treat that as a reset): a tick may run slightly past a
+        message's bag time, so the final "clock = last message" publication is clamped to what was sent.
+        """
+        bag_ns = max(int(bag_ns), self.last_ns)
+        self.last_ns = bag_ns
         msg = self._cls()
-        msg.clock.sec, msg.clock.nanosec = divmod(int(bag_ns), NS_PER_S)
+        msg.clock.sec, msg.clock.nanosec = divmod(bag_ns, NS_PER_S)
         self.publisher.publish(msg)
 
     def tick(self, now: float) -> None:
