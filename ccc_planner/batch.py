@@ -17,10 +17,13 @@ import numpy as np
 
 from .errors import CCCPlannerError, InvalidInputError, PlanningFailure, UnreachableLengthError
 from .geometry import Trajectory
-from .reachability import reachable_intervals, snap_length
+from .reachability import reachable_intervals_and_pieces, snap_length
 from .solver import _as_desired, _validate, plan, problem_scale, solve_queries
 
 BatchResult = Trajectory | CCCPlannerError
+#: Queries solved together: every query is solved independently of the others, so this only trades numpy
+#: call overhead (small chunks) against cache misses on large temporaries (large chunks).
+CHUNK = 256
 
 
 def _parse(request: Mapping) -> tuple:
@@ -80,7 +83,7 @@ def _plan_paper(indices: list[int], parsed: dict, results: list) -> None:
     goals = np.array([parsed[i][1] for i in indices], dtype=float)
     lengths = np.array([parsed[i][2] for i in indices], dtype=float)
     r_mins = np.array([parsed[i][3] for i in indices], dtype=float)
-    reach = reachable_intervals(starts, goals, r_mins)
+    reach, pieces = reachable_intervals_and_pieces(starts, goals, r_mins)
     keep = []
     targets = lengths.copy()
     for j, i in enumerate(indices):
@@ -93,7 +96,10 @@ def _plan_paper(indices: list[int], parsed: dict, results: list) -> None:
         else:
             results[i] = UnreachableLengthError(lengths[j], intervals)
     keep_arr = np.array(keep, dtype=int)
-    paths = solve_queries(starts[keep_arr], goals[keep_arr], targets[keep_arr], r_mins[keep_arr])
+    paths: list = []
+    for lo in range(0, keep_arr.size, CHUNK):  # per-query independent: chunks keep the arrays in cache
+        part = keep_arr[lo:lo + CHUNK]
+        paths += solve_queries(starts[part], goals[part], targets[part], r_mins[part], pieces[:, :, part])
     for j, path in zip(keep_arr, paths):
         i = indices[j]
         scale = problem_scale(parsed[i][0], parsed[i][1], lengths[j], r_mins[j])

@@ -129,8 +129,9 @@ def family_geometry(start: np.ndarray, goal: np.ndarray, r1: np.ndarray, r3: np.
     goal = np.asarray(goal, dtype=float)
     ax, ay, alpha = start[..., 0], start[..., 1], start[..., 2]
     bx, by, beta = goal[..., 0], goal[..., 1], goal[..., 2]
-    r1, r3 = np.broadcast_arrays(np.asarray(r1, dtype=float), np.asarray(r3, dtype=float))
-    ax, ay, alpha, bx, by, beta, r1, r3 = np.broadcast_arrays(ax, ay, alpha, bx, by, beta, r1, r3)
+    r1, r3 = np.asarray(r1, dtype=float), np.asarray(r3, dtype=float)
+    if not (r1.shape == r3.shape == ax.shape == bx.shape):  # the common case needs no broadcasting
+        ax, ay, alpha, bx, by, beta, r1, r3 = np.broadcast_arrays(ax, ay, alpha, bx, by, beta, r1, r3)
     o1x = ax - r1 * np.sin(alpha)
     o1y = ay + r1 * np.cos(alpha)
     o3x = bx - r3 * np.sin(beta)
@@ -155,15 +156,24 @@ def family_geometry(start: np.ndarray, goal: np.ndarray, r1: np.ndarray, r3: np.
 def _unsigned(angle: np.ndarray) -> np.ndarray:
     """Reduce radians to [0, 2pi), snapping round-off near 0 or 2pi to 0."""
     a = np.mod(angle, TWO_PI)
-    return np.where((a < ANGLE_SNAP) | (a > TWO_PI - ANGLE_SNAP), 0.0, a)
+    snap = (a < ANGLE_SNAP) | (a > TWO_PI - ANGLE_SNAP)
+    if np.ndim(a) == 0:
+        return np.where(snap, 0.0, a)
+    a[snap] = 0.0
+    return a
 
 
-def _asin_over_x(x: np.ndarray) -> np.ndarray:
-    """asin(x) / x, accurate as x -> 0 (x in [0, 1])."""
-    x = np.clip(x, 0.0, 1.0)
+def _asin_over_x(x: np.ndarray, asin_x: np.ndarray | None = None) -> np.ndarray:
+    """asin(x) / x, accurate as x -> 0 (x in [0, 1]); ``asin_x``: ``arcsin(x)`` if already computed.
+
+    Below x = 1e-4 the series 1 + x^2 / 6 (the next term, 3 x^4 / 40 < 1e-17, is below half an ulp of
+    the sum, so adding it would not change a bit).
+    """
+    x = np.minimum(np.maximum(x, 0.0), 1.0)  # np.clip, without its overhead on small arrays
     small = x < 1e-4
-    safe = np.where(small, 1.0, x)
-    return np.where(small, 1.0 + x * x / 6.0 + 0.075 * x**4, np.arcsin(safe) / safe)
+    if asin_x is None:
+        asin_x = np.arcsin(x)
+    return np.where(small, 1.0 + x * x / 6.0, asin_x / np.where(small, 1.0, x))
 
 
 @dataclass(frozen=True)
@@ -261,8 +271,9 @@ def _evaluate(g: FamilyGeometry, k, loop1, loop3, offset) -> FamilyMember:
     ab, bb, cb, psi = g.a_bar, g.b_bar, g.c_bar, g.psi
     den1 = cb + ab * ck
     den3 = cb - ab * ck
-    n1x, n1y = psi * (ab + cb * ck) / den1, psi * bb * sk / den1
-    n3x, n3y = psi * (ab - cb * ck) / den3, psi * bb * sk / den3
+    pbs = psi * bb * sk
+    n1x, n1y = psi * (ab + cb * ck) / den1, pbs / den1
+    n3x, n3y = psi * (ab - cb * ck) / den3, pbs / den3
     w1x, w1y = g.nx * n1x - g.ny * n1y, g.ny * n1x + g.nx * n1y
     w3x, w3y = g.nx * n3x - g.ny * n3y, g.ny * n3x + g.nx * n3y
     c1x, c1y = g.o1x - g.r1 * w1x, g.o1y - g.r1 * w1y
@@ -272,8 +283,10 @@ def _evaluate(g: FamilyGeometry, k, loop1, loop3, offset) -> FamilyMember:
     kappa2 = ck / (g.r1 * ck + psi * den1)
     phi1 = _unsigned(np.sign(g.r1) * (theta1 - g.alpha))
     phi3 = _unsigned(np.sign(g.r3) * (g.beta - theta2))
-    phi1 = np.where(np.asarray(loop1) & (phi1 == 0.0), TWO_PI, phi1)
-    phi3 = np.where(np.asarray(loop3) & (phi3 == 0.0), TWO_PI, phi3)
+    if loop1 is not False:
+        phi1 = np.where(np.asarray(loop1) & (phi1 == 0.0), TWO_PI, phi1)
+    if loop3 is not False:
+        phi3 = np.where(np.asarray(loop3) & (phi3 == 0.0), TWO_PI, phi3)
     touch = 1e-12 * (1.0 + np.abs(g.r1) + np.abs(g.r3) + g.c_bar)
     phi2, len2 = _middle_arc(c1x, c1y, c2x, c2y, theta1, kappa2, touch)
     len1 = np.abs(g.r1) * phi1
@@ -302,17 +315,20 @@ def _middle_arc(c1x, c1y, c2x, c2y, theta1, kappa2, touch):
     phi2 = _unsigned(2.0 * half)
     abs_kappa = np.abs(kappa2)
     x = 0.5 * chord * abs_kappa
-    short = (phi2 < math.pi / 3) & (dot >= 0.0)
-    safe_kappa = np.where(abs_kappa > 0.0, abs_kappa, 1.0)
-    long_len = np.where(abs_kappa > 0.0, phi2 / safe_kappa, np.inf)
-    len2 = np.where(short, chord * _asin_over_x(x), long_len)
-    phi2 = np.where(short, 2.0 * np.arcsin(np.clip(x, 0.0, 1.0)), phi2)  # as precise as len2 near straight
-    phi2 = np.where(phi2 < ANGLE_SNAP, 0.0, phi2)  # below the snap: a straight (to 1e-10 of its length)
+    forward = dot >= 0.0
+    short = (phi2 < math.pi / 3) & forward
+    curved = abs_kappa > 0.0
+    long_len = np.where(curved, phi2 / np.where(curved, abs_kappa, 1.0), np.inf)
+    x = np.minimum(np.maximum(x, 0.0), 1.0)
+    asin_x = np.arcsin(x)  # once for both the length (asin(x) / x) and the angle
+    len2 = np.where(short, chord * _asin_over_x(x, asin_x), long_len)
     straight = kappa2 == 0.0
-    len2 = np.where(straight, np.where(dot >= 0.0, chord, np.inf), len2)
-    phi2 = np.where(straight, 0.0, phi2)
+    len2 = np.where(straight, np.where(forward, chord, np.inf), len2)
+    phi2 = np.where(short, 2.0 * asin_x, phi2)  # as precise as len2 near straight
     touching = chord <= touch
-    return np.where(touching, 0.0, phi2), np.where(touching, 0.0, len2)
+    # below the snap: a straight (to 1e-10 of its length); a straight or touching circles: no angle
+    phi2 = np.where((phi2 < ANGLE_SNAP) | straight | touching, 0.0, phi2)
+    return phi2, np.where(touching, 0.0, len2)
 
 
 def _angle_gap(a: np.ndarray, b: np.ndarray) -> np.ndarray:

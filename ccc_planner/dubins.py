@@ -317,15 +317,26 @@ class _LocalPairs(NamedTuple):
         return r1 * self.na[0], r1 * self.na[1], self.bx + r3 * self.nb[0], self.by + r3 * self.nb[1]
 
 
-def _csc_np(word, local, r, scale):
-    """Piece lengths (3, N) of a CSC word, nan where it does not exist."""
+def _word_signs(words: tuple[str, ...], position: int) -> np.ndarray | float:
+    """Turn signs (+1 left, -1 right) of letter ``position`` of ``words``: a (W, 1) column (a float for one word)."""
+    signs = [_TURN_SIGN[w[position]] for w in words]
+    return signs[0] if len(signs) == 1 else np.array(signs)[:, None]
+
+
+def _csc_np(words, local, r, scale):
+    """Piece lengths (W, 3, N) of CSC ``words`` (a word or a tuple of them, all ``s1 == s3`` or all
+    ``s1 != s3``), nan where a word does not exist.  Several words at once compute exactly what one at a
+    time would (the same elementwise operations), with fewer numpy calls."""
+    words = (words,) if isinstance(words, str) else tuple(words)
     ath, bth = local.ath, local.bth
-    s1, s3 = _TURN_SIGN[word[0]], _TURN_SIGN[word[2]]
+    s1, s3 = _word_signs(words, 0), _word_signs(words, 2)
+    same_turn = words[0][0] == words[0][2]
+    assert all((w[0] == w[2]) == same_turn for w in words)
     c1x, c1y, c3x, c3y = local.centres(s1 * r, s3 * r)
     vx, vy = c3x - c1x, c3y - c1y
     dist = np.hypot(vx, vy)
-    exists = np.ones_like(dist, dtype=bool)
-    if s1 == s3:
+    if same_turn:
+        exists = None
         coincident = dist <= LENGTH_SNAP * scale
         straight = np.where(coincident, 0.0, dist)
         phi = np.where(coincident, ath, np.arctan2(vy, vx))
@@ -336,15 +347,19 @@ def _csc_np(word, local, r, scale):
         straight = np.where(straight <= LENGTH_SNAP * scale, 0.0, straight)
     eta = _unsigned_angle_np(s1 * (phi - ath)) * r
     zeta = _unsigned_angle_np(s3 * (bth - phi)) * r
-    out = np.stack([eta, straight, zeta])
-    out[:, ~exists] = np.nan
+    shape = (len(words), r.shape[-1])
+    out = np.stack(np.broadcast_arrays(eta, straight, zeta), axis=-2).reshape(len(words), 3, -1)
+    if exists is not None:
+        out[np.broadcast_to(~exists.reshape(shape)[:, None, :], out.shape)] = np.nan
     return out
 
 
-def _ccc_np(word, local, r, scale):
-    """Piece lengths (2, 3, N) of both solutions of a CCC word (shorter first), nan where it does not exist."""
+def _ccc_np(words, local, r, scale):
+    """Piece lengths (W, 2, 3, N) of both solutions of CCC ``words`` (a word or a tuple; shorter first),
+    nan where a word does not exist."""
+    words = (words,) if isinstance(words, str) else tuple(words)
     ath, bth = local.ath, local.bth
-    s = _TURN_SIGN[word[0]]
+    s = _word_signs(words, 0)
     c1x, c1y, c3x, c3y = local.centres(s * r, s * r)
     dist = np.hypot(c3x - c1x, c3y - c1y)
     exists = (dist > LENGTH_SNAP * scale) & (dist <= 4.0 * r * (1.0 + EXIST_SLACK))
@@ -352,21 +367,20 @@ def _ccc_np(word, local, r, scale):
     ux, uy = (c3x - c1x) / safe, (c3y - c1y) / safe
     height = np.sqrt(np.maximum(4.0 * r * r - 0.25 * dist * dist, 0.0))
     mx, my = 0.5 * (c1x + c3x), 0.5 * (c1y + c3y)
-    sols = []
-    for side in (1.0, -1.0):
-        c2x, c2y = mx - side * height * uy, my + side * height * ux
-        th1 = _heading_on_circle_np(c1x, c1y, s * r, 0.5 * (c1x + c2x), 0.5 * (c1y + c2y))
-        th3 = _heading_on_circle_np(c3x, c3y, s * r, 0.5 * (c3x + c2x), 0.5 * (c3y + c2y))
-        eta = _unsigned_angle_np(s * (th1 - ath)) * r
-        mu = _unsigned_angle_np(-s * (th3 - th1)) * r
-        zeta = _unsigned_angle_np(s * (bth - th3)) * r
-        sols.append(np.stack([eta, mu, zeta]))
-    first, second = sols
-    swap = second.sum(axis=0) < first.sum(axis=0)
+    side = np.array([1.0, -1.0]).reshape(2, 1, 1)  # both solutions at once: axis 0
+    c2x, c2y = mx - side * height * uy, my + side * height * ux
+    th1 = _heading_on_circle_np(c1x, c1y, s * r, 0.5 * (c1x + c2x), 0.5 * (c1y + c2y))
+    th3 = _heading_on_circle_np(c3x, c3y, s * r, 0.5 * (c3x + c2x), 0.5 * (c3y + c2y))
+    eta = _unsigned_angle_np(s * (th1 - ath)) * r
+    mu = _unsigned_angle_np(-s * (th3 - th1)) * r
+    zeta = _unsigned_angle_np(s * (bth - th3)) * r
+    sols = np.stack(np.broadcast_arrays(eta, mu, zeta), axis=-2).reshape(2, len(words), 3, -1)
+    first, second = sols[0], sols[1]
+    swap = (second[:, 0] + second[:, 1] + second[:, 2] < first[:, 0] + first[:, 1] + first[:, 2])[:, None, :]
     short = np.where(swap, second, first)
     long = np.where(swap, first, second)
-    out = np.stack([short, long])
-    out[:, :, ~exists] = np.nan
+    out = np.stack([short, long], axis=1)  # (W, 2, 3, N)
+    out[np.broadcast_to(~exists.reshape(len(words), 1, 1, -1), out.shape)] = np.nan
     return out
 
 
@@ -389,8 +403,9 @@ def _candidate_pieces(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray
     normal_a, normal_b = (-np.sin(ath), np.cos(ath)), (-np.sin(bth), np.cos(bth))
     local = _LocalPairs(ath, bth, q[:, 0] - p[:, 0], q[:, 1] - p[:, 1], normal_a, normal_b)
     scale = _scale_np(p, q, r)
-    parts = [_csc_np(w, local, r, scale)[None] for w in WORDS[:4]]
-    parts += [_ccc_np(w, local, r, scale) for w in WORDS[4:]]
+    n = r.shape[0]
+    parts = [_csc_np(WORDS[0:2], local, r, scale), _csc_np(WORDS[2:4], local, r, scale),
+             _ccc_np(WORDS[4:6], local, r, scale).reshape(4, 3, n)]  # LSL RSR | LSR RSL | LRL RLR x short, long
     return np.concatenate(parts, axis=0)
 
 

@@ -131,10 +131,23 @@ def reachable_lengths(start: Pose, goal: Pose, r_min: float = 1.0) -> Reachabili
     """
     start, goal = as_pose(start, "start"), as_pose(goal, "goal")
     r_min = positive_finite(r_min, "r_min")
-    v = reachable_intervals(np.array([start]), np.array([goal]), r_min)
+    return _reachable_lengths(start, goal, r_min)[0]
+
+
+def _reachable_lengths(start: Pose, goal: Pose, r_min: float
+                       ) -> tuple[Reachability, np.ndarray, list[DubinsPath]]:
+    """:func:`reachable_lengths` of validated input, with the Dubins candidates it computed on the way:
+    the vectorised pieces ``(8, 3, 1)`` and the scalar :func:`dubins_candidates` list."""
+    reach, pieces = reachable_intervals_and_pieces(np.array([start]), np.array([goal]), r_min)
+    candidates = dubins_candidates(start, goal, r_min)
+    return _reachability_of(start, goal, r_min, reach, candidates), pieces, candidates
+
+
+def _reachability_of(start: Pose, goal: Pose, r_min: float, v: ReachableIntervals,
+                     candidates: list[DubinsPath]) -> Reachability:
     name = CANDIDATE_NAMES[int(v.shortest_index[0])]
     word, _, variant = name.partition("_")
-    shortest = next(c for c in dubins_candidates(start, goal, r_min) if c.word == word and c.variant == variant)
+    shortest = next(c for c in candidates if c.word == word and c.variant == variant)
     l_m = shortest.length  # = v.l_m[0] up to the last bit (fsum of the pieces)
     cls = CLASS_NAMES[int(v.class_code[0])]
     sets = tuple(name for name, held in zip(SET_NAMES, v.sets[0]) if held)
@@ -208,41 +221,39 @@ def _centre_distance_np(p: np.ndarray, q: np.ndarray, signed_radius: np.ndarray)
 _LETTER_CODES = {"L": 1.0, "R": 2.0, "S": 3.0}
 
 
-def _compressed_np(pieces: np.ndarray, letters: str, eps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Non-empty (letter code, length) pieces shifted to the front: two (3, N) arrays."""
-    present = pieces > eps
-    slot = np.cumsum(present, axis=0) - 1
-    codes, lengths = np.zeros(pieces.shape), np.zeros(pieces.shape)
-    for j in range(3):
-        cols = np.nonzero(present[j])[0]
-        codes[slot[j, cols], cols] = _LETTER_CODES[letters[j]]
-        lengths[slot[j, cols], cols] = pieces[j, cols]
+#: Letter codes (8, 3) of the pieces of every candidate, in ``CANDIDATE_NAMES`` order.
+_CANDIDATE_CODES = np.array([[_LETTER_CODES[ch] for ch in name[:3]] for name in CANDIDATE_NAMES])
+
+
+def _compressed_np(pieces: np.ndarray, eps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Non-empty (letter code, length) pieces of every candidate shifted to the front: two (8, 3, N) arrays.
+
+    ``pieces`` is (8, 3, N) (``nan`` where a word does not exist: no piece is present then).
+    """
+    vals = np.nan_to_num(pieces, nan=-1.0)
+    present = vals > eps
+    order = np.argsort(~present, axis=1, kind="stable")  # present pieces first, in their order
+    codes = np.take_along_axis(np.where(present, _CANDIDATE_CODES[:, :, None], 0.0), order, axis=1)
+    lengths = np.take_along_axis(np.where(present, vals, 0.0), order, axis=1)
     return codes, lengths
 
 
-def _same_path_np(pieces: np.ndarray, best: np.ndarray, index: np.ndarray, scale: np.ndarray) -> np.ndarray:
-    """(8, N): which candidates are the very same path as the shortest (vectorised :func:`same_path`)."""
-    eps = SAME_PATH_TOL * scale
-    words = [name.split("_")[0] for name in CANDIDATE_NAMES]
-    best_letters = np.array([words[i] for i in index]) if index.size else np.array([], dtype=str)
-    out = np.zeros((len(words), pieces.shape[2]), dtype=bool)
-    best_codes = np.zeros((3, index.size))
-    best_pieces = best.T
-    for w in set(words):
-        cols = np.nonzero(best_letters == w)[0]
-        if cols.size:
-            codes, lengths = _compressed_np(best_pieces[:, cols], w, eps[cols])
-            best_codes[:, cols] = codes
-            best_pieces = best_pieces.copy()
-            best_pieces[:, cols] = lengths
-    for c, w in enumerate(words):
-        codes, lengths = _compressed_np(np.nan_to_num(pieces[c], nan=-1.0), w, eps)
-        out[c] = (codes == best_codes).all(axis=0) & (np.abs(lengths - best_pieces) <= eps).all(axis=0)
-    return out
+def _same_path_np(codes: np.ndarray, lengths: np.ndarray, ref_codes: np.ndarray, ref_lengths: np.ndarray,
+                  eps: np.ndarray) -> np.ndarray:
+    """Which compressed candidates (..., 3, N) are the very same path as the reference (3, N) (vectorised
+    path comparison): same letters and piece lengths within ``eps`` (metres)."""
+    return (codes == ref_codes).all(axis=-2) & (np.abs(lengths - ref_lengths) <= eps).all(axis=-2)
 
 
 def reachable_intervals(starts: object, goals: object, r_min: object = 1.0) -> ReachableIntervals:
     """Vectorised ``reachable_lengths`` for ``(N, 3)`` arrays of poses; ``r_min`` scalar or ``(N,)`` metres."""
+    return reachable_intervals_and_pieces(starts, goals, r_min)[0]
+
+
+def reachable_intervals_and_pieces(starts: object, goals: object, r_min: object = 1.0
+                                   ) -> tuple[ReachableIntervals, np.ndarray]:
+    """:func:`reachable_intervals` and the Dubins candidate pieces ``(8, 3, N)`` (metres) it was computed
+    from (:func:`ccc_planner.dubins.candidate_segment_lengths` of the same pairs), for callers that need both."""
     p, q, r = _validated_arrays(starts, goals, r_min)
     n = p.shape[0]
     pieces = _candidate_pieces(p, q, r)
@@ -270,13 +281,16 @@ def reachable_intervals(starts: object, goals: object, r_min: object = 1.0) -> R
     short_rows = [CANDIDATE_NAMES.index("LRL_short"), CANDIDATE_NAMES.index("RLR_short")]
     long_rows = [CANDIDATE_NAMES.index("LRL_long"), CANDIDATE_NAMES.index("RLR_long")]
     path_scale = np.maximum.reduce([np.ones(n), r, l_m])
-    short_is_csc = np.zeros((len(short_rows), n), dtype=bool)
-    for c in range(4):  # a short CCC word that degenerates into a CSC path is that path, not a CCC
-        same = _same_path_np(pieces, pieces[c].T, np.full(n, c), path_scale)[short_rows]
-        short_is_csc |= same & np.isfinite(totals[c])
+    eps = SAME_PATH_TOL * path_scale
+    codes, lengths = _compressed_np(pieces, eps)
+    # a short CCC word that degenerates into a CSC path is that path, not a CCC
+    same = _same_path_np(codes[short_rows][:, None], lengths[short_rows][:, None], codes[None, :4],
+                         lengths[None, :4], eps)  # (2, 4, N)
+    short_is_csc = (same & np.isfinite(totals[:4])).any(axis=1)
     short_totals = np.where(np.isnan(totals[short_rows]) | short_is_csc, -np.inf, totals[short_rows])
     l1 = np.maximum(short_totals.max(axis=0), l_m)
-    duplicate = _same_path_np(pieces, best, index, path_scale)
+    cols = np.arange(n)
+    duplicate = _same_path_np(codes, lengths, codes[index, :, cols].T, lengths[index, :, cols].T, eps)
     csc_totals = np.where(np.isnan(totals[:4]) | (np.arange(4)[:, None] == index) | duplicate[:4], np.inf, totals[:4])
     long_totals = np.where(np.isnan(totals[long_rows]) | duplicate[long_rows], np.inf, totals[long_rows])
     l2 = np.minimum.reduce([l_m + TWO_PI * r, long_totals.min(axis=0), csc_totals.min(axis=0)])
@@ -286,7 +300,7 @@ def reachable_intervals(starts: object, goals: object, r_min: object = 1.0) -> R
     l1 = np.where(coincident, 0.0, l1)
     l2 = np.where(coincident, TWO_PI * r, l2)
     has_gap = coincident | (in_oc & (l1 < l2))
-    return ReachableIntervals(l_m, l1, l2, has_gap, class_code, sets, index)
+    return ReachableIntervals(l_m, l1, l2, has_gap, class_code, sets, index), pieces
 
 
 #: A "shortest" CCC word this close (relative to scale) to a CSC word, with a middle arc under pi r_min, is round-off.

@@ -39,15 +39,14 @@ from .ccc import (
     evaluate,
     family_geometry,
     jump_parameters,
-    member_at,
     member_trajectory,
     nearest_pole,
     validity_and_loops,
 )
-from .dubins import candidate_segment_lengths, dubins_candidates
+from .dubins import DubinsPath, candidate_segment_lengths, dubins_candidates
 from .errors import InvalidInputError, PlanningFailure, UnreachableLengthError
 from .geometry import TWO_PI, Pose, Segment, Trajectory, arc_segment, as_pose, nonnegative_finite, positive_finite
-from .reachability import reachable_lengths, snap_length
+from .reachability import _reachable_lengths, snap_length
 
 OBJECTIVES = ("paper", "smoothest")
 #: Terminal-radius signs (r1, r3) of the four families of the paper's strategies.
@@ -130,8 +129,10 @@ def _approach_pole(g: FamilyGeometry, pole, off_lo, off_hi, loop1, loop3, target
     return best, f_best
 
 
-def _illinois(g: FamilyGeometry, pole, a, b, fa, fb, loop1, loop3, target, ftol):
-    """Vectorised Illinois (regula falsi) with periodic bisection on offsets from ``pole``."""
+def _illinois(g: FamilyGeometry, pole, a, b, fa, fb, loop1, loop3, target, ftol) -> tuple[np.ndarray, FamilyMember]:
+    """Vectorised Illinois (regula falsi) with periodic bisection on offsets from ``pole``.
+
+    Returns the offsets and the members evaluated there (the last evaluation is at the returned offsets)."""
     side = np.zeros(a.shape)
     c = 0.5 * (a + b)
     done = np.zeros(a.shape, dtype=bool)
@@ -140,7 +141,8 @@ def _illinois(g: FamilyGeometry, pole, a, b, fa, fb, loop1, loop3, target, ftol)
         rf = np.where(denom != 0, (a * fb - b * fa) / np.where(denom != 0, denom, 1.0), 0.5 * (a + b))
         bad = ~((rf > np.minimum(a, b)) & (rf < np.maximum(a, b))) | (it % 5 == 4)
         c = np.where(done, c, np.where(bad, 0.5 * (a + b), rf))
-        fc = evaluate(g, pole, loop1, loop3, c).length - target
+        m = evaluate(g, pole, loop1, loop3, c)
+        fc = m.length - target
         done = done | (np.abs(fc) <= ftol) | (np.abs(b - a) <= np.maximum(4e-16 * np.abs(c), 1e-300))
         same_b = np.sign(fc) == np.sign(fb)
         upd_b = ~done & same_b
@@ -152,7 +154,7 @@ def _illinois(g: FamilyGeometry, pole, a, b, fa, fb, loop1, loop3, target, ftol)
         side = np.where(upd_b, -1, np.where(upd_a, 1, side))
         if done.all():
             break
-    return c
+    return c, m
 
 
 def _end_lengths(m: FamilyMember, g: FamilyGeometry, loop1: np.ndarray, loop3: np.ndarray) -> np.ndarray:
@@ -195,9 +197,14 @@ def solve_families(g: FamilyGeometry, target: np.ndarray, r_min: np.ndarray, fto
     ``target``, ``r_min``, ``ftol`` broadcast against the F families.  ``grid``
     uniform cut points, plus with ``near_poles`` geometric ones towards k = +-pi/2.
     """
-    target = np.broadcast_to(np.asarray(target, dtype=float), g.r1.shape)
-    r_min = np.broadcast_to(np.asarray(r_min, dtype=float), g.r1.shape)
-    ftol = np.broadcast_to(np.asarray(ftol, dtype=float), g.r1.shape)
+    return _solve_families(g, target, r_min, ftol, grid, near_poles)[0]
+
+
+def _solve_families(g: FamilyGeometry, target: np.ndarray, r_min: np.ndarray, ftol: np.ndarray,
+                    grid: int = GRID_POINTS, near_poles: bool = False) -> tuple[Solutions, FamilyMember]:
+    """:func:`solve_families` and the members it found, evaluated (the very values
+    ``evaluate(g.take(s.family), s.pole, s.loop1, s.loop3, s.offset)`` gives)."""
+    target, r_min, ftol = (_broadcast_float(v, g.r1.shape) for v in (target, r_min, ftol))
     pts = _cut_points(g, r_min, grid, near_poles)
     lo, hi = pts[:, :-1], pts[:, 1:]
     gg = _expand(g)
@@ -211,7 +218,7 @@ def solve_families(g: FamilyGeometry, target: np.ndarray, r_min: np.ndarray, fto
     f_hi = _end_lengths(_slice_member(m_pts, slice(1, None)), gg, loop1, loop3) - tgt
     fam = np.broadcast_to(np.arange(g.r1.shape[0])[:, None], lo.shape)
     found = [_keep_good(gg, rm, tol, tgt, ok & (np.abs(f) <= tol), fam, pole, off, loop1, loop3)
-             for off, f in ((off_lo, f_lo), (off_hi, f_hi))]
+             for off, f in ((off_lo, f_lo), (off_hi, f_hi))]  # (Solutions, FamilyMember) pairs
     # poles: a straight middle running backwards makes l infinite at k = +-pi/2
     pole_hi = ok & np.isinf(f_hi) & np.isfinite(f_lo) & (f_lo < 0)
     pole_lo = ok & np.isinf(f_lo) & np.isfinite(f_hi) & (f_hi < 0)
@@ -230,25 +237,52 @@ def solve_families(g: FamilyGeometry, target: np.ndarray, r_min: np.ndarray, fto
         sub, pb, l1b, l3b, tb = _take2(gg, idx), pole[idx], loop1[idx], loop3[idx], tgt[idx[0], 0]
         row, a, b, fa, fb = _subdivide(sub, pb, off_lo[idx], off_hi[idx], f_lo[idx], f_hi[idx], l1b, l3b, tb)
         sub = sub.take(row)
-        off = _illinois(sub, pb[row], a, b, fa, fb, l1b[row], l3b[row], tb[row], tol[idx[0], 0][row])
+        off, m = _illinois(sub, pb[row], a, b, fa, fb, l1b[row], l3b[row], tb[row], tol[idx[0], 0][row])
         every = np.ones((row.size, 1), dtype=bool)
         found.append(_keep_good(_expand(sub), rm[idx[0]][row], tol[idx[0]][row], tb[row][:, None], every,
                                 idx[0][row][:, None], pb[row][:, None], off[:, None], l1b[row][:, None],
-                                l3b[row][:, None]))
-    return Solutions.concatenate(found)
+                                l3b[row][:, None], m))
+    found = [f for f in found if f is not None]
+    if not found:
+        empty = Solutions(*(np.empty(0, dtype=d) for d in (int, float, float, bool, bool)))
+        return empty, evaluate(g.take(empty.family), empty.pole, empty.loop1, empty.loop3, empty.offset)
+    if len(found) == 1:
+        return found[0]
+    fields = FamilyMember.__dataclass_fields__
+    members = FamilyMember(*(np.concatenate([getattr(m, f) for _, m in found]) for f in fields))
+    return Solutions.concatenate([s for s, _ in found]), members
 
 
-def _keep_good(gg, rm, tol, tgt, hit, fam, pole, off, loop1, loop3) -> Solutions:
-    """The ``hit`` entries that are true solutions: length within tol, |r2| >= r_min, well formed."""
+def _at_mask(values: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """``values`` (broadcast to the shape of ``mask`` if need be) where ``mask``."""
+    values = np.asarray(values)
+    return values[mask] if values.shape == mask.shape else np.broadcast_to(values, mask.shape)[mask]
+
+
+def _broadcast_float(value, shape: tuple) -> np.ndarray:
+    """``value`` as a float array of ``shape`` (itself when it is one already)."""
+    value = np.asarray(value, dtype=float)
+    return value if value.shape == shape else np.broadcast_to(value, shape)
+
+
+def _keep_good(gg, rm, tol, tgt, hit, fam, pole, off, loop1, loop3, m: FamilyMember | None = None
+               ) -> tuple[Solutions, FamilyMember] | None:
+    """The ``hit`` entries that are true solutions: length within tol, |r2| >= r_min, well formed
+    (``None`` if there are none), with their evaluated members (``m``: the members at the ``hit``
+    entries, if the caller has evaluated them already)."""
     rows = np.nonzero(hit)
     if rows[0].size == 0:
-        return Solutions(*(np.empty(0, dtype=d) for d in (int, float, float, bool, bool)))
+        return None
     sub = _take2(gg, rows)
-    m = evaluate(sub, pole[hit], loop1[hit], loop3[hit], off[hit])
+    if m is None:
+        m = evaluate(sub, pole[hit], loop1[hit], loop3[hit], off[hit])
     ftol = tol[rows[0], 0]
     good = (np.abs(m.length - tgt[rows[0], 0]) <= ftol) & _valid(m, sub, rm[rows[0], 0], 1e-9)
     good &= _well_formed(m, sub, ftol)
-    return Solutions(fam[hit][good], pole[hit][good], off[hit][good], loop1[hit][good], loop3[hit][good])
+    if not good.any():
+        return None
+    m = FamilyMember(*(_at_mask(getattr(m, f), good) for f in m.__dataclass_fields__))
+    return Solutions(fam[hit][good], pole[hit][good], off[hit][good], loop1[hit][good], loop3[hit][good]), m
 
 
 def _slice_member(m: FamilyMember, cols: slice) -> FamilyMember:
@@ -281,17 +315,32 @@ def _family_paths(start: Pose, goal: Pose, length: float, r_min: float, r1: Sequ
     """Valid paths of length ``length`` in the families (r1[i], r3[i]); grids above the default add near-pole cuts."""
     g = _families(start, goal, r1, r3)
     ftol = LENGTH_TOL * problem_scale(start, goal, length, r_min)
-    found = solve_families(g, length, r_min, ftol, grid, near_poles=grid > GRID_POINTS)
+    found, m = _solve_families(g, length, r_min, ftol, grid, near_poles=grid > GRID_POINTS)
     sub = g.take(found.family)
-    m = evaluate(sub, found.pole, found.loop1, found.loop3, found.offset)
-    return [member_trajectory(sub.take(i), member_at(m, i), r_min, length) for i in range(found.family.size)]
+    return _member_trajectories(sub, m, np.arange(found.family.size), [r_min] * found.family.size,
+                                [length] * found.family.size)
 
 
-def _dubins_paths(start: Pose, goal: Pose, length: float, r_min: float) -> list[Trajectory]:
-    """Dubins candidates (members of the r_min families) whose length matches exactly."""
+def _member_trajectories(g: FamilyGeometry, m: FamilyMember, index: np.ndarray, r_mins: Sequence[float],
+                         lengths: Sequence[float]) -> list[Trajectory]:
+    """``member_trajectory`` of the members ``index`` of a vectorised evaluation: the fields are read
+    out as Python floats once for all of them (the same values as indexing one member at a time)."""
+    gcols = [getattr(g, f)[index].tolist() for f in FamilyGeometry.__dataclass_fields__]
+    mcols = [getattr(m, f)[index].tolist() for f in FamilyMember.__dataclass_fields__]
+    return [member_trajectory(FamilyGeometry(*(c[j] for c in gcols)), FamilyMember(*(c[j] for c in mcols)),
+                              float(r_mins[j]), float(lengths[j])) for j in range(len(index))]
+
+
+def _dubins_paths(start: Pose, goal: Pose, length: float, r_min: float,
+                  candidates: list[DubinsPath] | None = None) -> list[Trajectory]:
+    """Dubins candidates (members of the r_min families) whose length matches exactly.
+
+    ``candidates``: ``dubins_candidates(start, goal, r_min)`` if the caller has it already."""
+    if candidates is None:
+        candidates = dubins_candidates(start, goal, r_min)
     tol = LENGTH_TOL * problem_scale(start, goal, length, r_min)
-    exact = [p.to_trajectory(length) for p in dubins_candidates(start, goal, r_min) if abs(p.length - length) <= tol]
-    return exact + _looped_dubins_paths(start, goal, length, r_min)
+    exact = [p.to_trajectory(length) for p in candidates if abs(p.length - length) <= tol]
+    return exact + _looped_dubins_paths(start, goal, length, r_min, candidates)
 
 
 def _with_full_loop(path: Trajectory, at_start: bool, signed_radius: float, desired_length: float) -> Trajectory:
@@ -306,7 +355,8 @@ def _with_full_loop(path: Trajectory, at_start: bool, signed_radius: float, desi
                                changeover_points=changeovers)
 
 
-def _looped_dubins_paths(start: Pose, goal: Pose, length: float, r_min: float) -> list[Trajectory]:
+def _looped_dubins_paths(start: Pose, goal: Pose, length: float, r_min: float,
+                         candidates: list[DubinsPath] | None = None) -> list[Trajectory]:
     """Dubins paths of at most two pieces plus one full loop of radius r_min at an end.
 
     Length ``l + 2 pi r_min``: Chen's ``l_m + 2 pi r_min`` bound is attained this way
@@ -315,7 +365,7 @@ def _looped_dubins_paths(start: Pose, goal: Pose, length: float, r_min: float) -
     """
     tol = LENGTH_TOL * problem_scale(start, goal, length, r_min)
     paths = []
-    for p in dubins_candidates(start, goal, r_min):
+    for p in dubins_candidates(start, goal, r_min) if candidates is None else candidates:
         if abs(p.length + TWO_PI * r_min - length) > tol:
             continue
         base = p.to_trajectory(length)
@@ -393,10 +443,17 @@ def member_keys(g: FamilyGeometry, m: FamilyMember) -> tuple[np.ndarray, np.ndar
 def _reachable_target(start: Pose, goal: Pose, length: float, r_min: float) -> float:
     """The length to plan (metres): ``length`` itself, or the nearest reachable length when
     ``length`` lies within the acceptance tolerance outside the set; raises when unreachable."""
-    reach = reachable_lengths(start, goal, r_min)
+    return _reachable_target_and_candidates(start, goal, length, r_min)[0]
+
+
+def _reachable_target_and_candidates(start: Pose, goal: Pose, length: float, r_min: float
+                                     ) -> tuple[float, np.ndarray, list[DubinsPath]]:
+    """:func:`_reachable_target` and the Dubins candidates the reachable set was computed from
+    (vectorised pieces (8, 3, 1) and the scalar list), so the solve does not compute them again."""
+    reach, pieces, candidates = _reachable_lengths(start, goal, r_min)
     if not reach.contains(length):
         raise UnreachableLengthError(length, reach.intervals)
-    return snap_length(reach.intervals, length)
+    return snap_length(reach.intervals, length), pieces, candidates
 
 
 def _as_desired(path: Trajectory, desired_length: float) -> Trajectory:
@@ -416,42 +473,51 @@ def _best_family_members(starts, goals, lengths, r_mins, grid: int) -> dict[int,
     n = len(lengths)
     g = _terminal_families(starts, goals, r_mins)
     scale = np.maximum.reduce([np.ones(n), np.hypot(*(goals[:, :2] - starts[:, :2]).T), lengths, r_mins])
-    found = solve_families(g, np.repeat(lengths, 4), np.repeat(r_mins, 4), np.repeat(LENGTH_TOL * scale, 4), grid,
-                           near_poles=grid > GRID_POINTS)
+    found, m = _solve_families(g, np.repeat(lengths, 4), np.repeat(r_mins, 4), np.repeat(LENGTH_TOL * scale, 4),
+                               grid, near_poles=grid > GRID_POINTS)
     if found.family.size == 0:
         return {}
     fam = found.family
     sub = g.take(fam)
-    m = evaluate(sub, found.pole, found.loop1, found.loop3, found.offset)
     changeovers, peak, jump = member_keys(sub, m)
     query = fam // 4
     order = np.lexsort((m.k, fam, jump, peak, changeovers, query))
     first = order[np.r_[True, query[order][1:] != query[order][:-1]]]
-    return {int(query[i]): member_trajectory(sub.take(i), member_at(m, i), float(r_mins[query[i]]),
-                                            float(lengths[query[i]])) for i in first}
+    paths = _member_trajectories(sub, m, first, r_mins[query[first]], lengths[query[first]])
+    return dict(zip(query[first].tolist(), paths))
 
 
-def _paper_choice(start: Pose, goal: Pose, length: float, r_min: float, family_best: Trajectory | None):
+def _paper_choice(start: Pose, goal: Pose, length: float, r_min: float, family_best: Trajectory | None,
+                  candidates: list[DubinsPath] | None = None):
     """Pick between the best family member and exactly matching Dubins paths (ties: family)."""
     pool = [] if family_best is None else [family_best]
-    pool += _dubins_paths(start, goal, length, r_min)
+    pool += _dubins_paths(start, goal, length, r_min, candidates)
     if not pool:
         return None
     return min(pool, key=_paper_key)  # min is stable: the family member wins ties
 
 
-def _dubins_length_match(starts, goals, lengths, r_mins) -> np.ndarray:
-    """Which queries have a Dubins candidate of (nearly) the desired length (vectorised prefilter)."""
-    totals = candidate_segment_lengths(starts, goals, r_mins).sum(axis=1)  # (8, N)
+def _dubins_length_match(starts, goals, lengths, r_mins, pieces: np.ndarray | None = None) -> np.ndarray:
+    """Which queries have a Dubins candidate of (nearly) the desired length (vectorised prefilter).
+
+    ``pieces``: ``candidate_segment_lengths(starts, goals, r_mins)`` if the caller has it already."""
+    if pieces is None:
+        pieces = candidate_segment_lengths(starts, goals, r_mins)
+    totals = pieces.sum(axis=1)  # (8, N)
     scale = np.maximum.reduce([np.ones(len(lengths)), np.hypot(*(goals[:, :2] - starts[:, :2]).T), lengths, r_mins])
     near = (np.abs(totals - lengths) <= 1e3 * LENGTH_TOL * scale).any(axis=0)
     looped = (np.abs(totals + TWO_PI * r_mins - lengths) <= 1e3 * LENGTH_TOL * scale).any(axis=0)
     return near | looped
 
 
-def solve_queries(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_mins: np.ndarray
+def solve_queries(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_mins: np.ndarray,
+                  pieces: np.ndarray | None = None, candidates: Sequence[list[DubinsPath]] | None = None
                   ) -> list[Trajectory | None]:
-    """Paper-objective paths for N validated, reachable queries (``None`` where none found)."""
+    """Paper-objective paths for N validated, reachable queries (``None`` where none found).
+
+    ``pieces`` (8, 3, N) and ``candidates`` (N lists): the Dubins candidates of the queries
+    (``candidate_segment_lengths`` / ``dubins_candidates``) if the caller has computed them already.
+    """
     n = len(lengths)
     out: list[Trajectory | None] = [None] * n
     coincident = [_is_coincident(Pose(*starts[i]), Pose(*goals[i]), float(r_mins[i])) for i in range(n)]
@@ -460,7 +526,7 @@ def solve_queries(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_
         if coincident[i]:
             out[i] = min(_coincident_paths(Pose(*starts[i]), float(lengths[i]), float(r_mins[i])), key=_paper_key)
     todo = regular
-    dubins_match = _dubins_length_match(starts, goals, lengths, r_mins)
+    dubins_match = _dubins_length_match(starts, goals, lengths, r_mins, pieces)
     for grid in (GRID_POINTS, 16 * GRID_POINTS):
         if todo.size == 0:
             break
@@ -468,7 +534,7 @@ def solve_queries(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_
         for j, i in enumerate(todo):
             if dubins_match[i]:
                 out[i] = _paper_choice(Pose(*starts[i]), Pose(*goals[i]), float(lengths[i]), float(r_mins[i]),
-                                       best.get(j))
+                                       best.get(j), None if candidates is None else candidates[i])
             else:
                 out[i] = best.get(j)
         todo = np.array([i for i in todo if out[i] is None], dtype=int)
@@ -593,8 +659,8 @@ def plan(start: object, goal: object, length: float, r_min: float = 1.0, objecti
     if objective != "paper":
         return plan_all(start, goal, length, r_min, objective)[0]
     a, b, L, r = _validate(start, goal, length, r_min, objective)
-    target = _reachable_target(a, b, L, r)
-    (best,) = solve_queries(np.array([a]), np.array([b]), np.array([target]), np.array([r]))
+    target, pieces, candidates = _reachable_target_and_candidates(a, b, L, r)
+    (best,) = solve_queries(np.array([a]), np.array([b]), np.array([target]), np.array([r]), pieces, [candidates])
     if best is None:
         raise PlanningFailure(f"no CCC path of length {L!r} found from {a} to {b} (r_min {r}) although reachable")
     return _as_desired(best, L)

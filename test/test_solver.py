@@ -230,3 +230,26 @@ def test_batch_gives_the_same_paths_as_plan():
             continue
         assert not check_path(result, *args)
         assert result.to_dict() == single.to_dict()
+
+
+def test_batch_in_chunks_gives_the_same_paths_as_plan(monkeypatch):
+    """plan_batch solves its queries in chunks: chunk boundaries (and a bad request inside a chunk) change nothing."""
+    from ccc_planner import batch
+
+    rng = np.random.default_rng(12)
+    requests = []
+    for i in range(23):
+        a = [*rng.uniform(-10, 10, 2), rng.uniform(-math.pi, math.pi)]
+        b = [*rng.uniform(-10, 10, 2), rng.uniform(-math.pi, math.pi)]
+        r = float(rng.uniform(0.5, 3))
+        length = reachable_lengths(a, b, r).l_m + (0.0 if i % 4 == 0 else float(rng.uniform(0, 15)))
+        requests.append({"start": a, "goal": b, "length": length, "r_min": r})
+    requests.insert(7, {"start": list(EX1_A), "goal": list(ORIGIN), "length": 5.0})  # unreachable: in the gap
+    monkeypatch.setattr(batch, "CHUNK", 4)
+    results = plan_batch(requests)
+    assert isinstance(results[7], UnreachableLengthError)
+    for request, result in zip(requests, results):
+        if request["length"] == 5.0:
+            continue
+        single = plan(request["start"], request["goal"], request["length"], request["r_min"])
+        assert result.to_dict() == single.to_dict()
