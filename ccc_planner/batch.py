@@ -37,8 +37,8 @@ def _parse(request: Mapping) -> tuple:
 
 
 def _intervals(l_m: float, l1: float, l2: float, has_gap: bool, coincident: bool, r_min: float):
-    if coincident:
-        return ((0.0, 0.0), (2 * math.pi * r_min, math.inf))
+    if coincident and has_gap:
+        return ((l_m, l_m), (2 * math.pi * r_min, math.inf))
     return ((l_m, l1), (l2, math.inf)) if has_gap else ((l_m, math.inf),)
 
 

@@ -136,7 +136,12 @@ def family_geometry(start: np.ndarray, goal: np.ndarray, r1: np.ndarray, r3: np.
     o1y = ay + r1 * np.cos(alpha)
     o3x = bx - r3 * np.sin(beta)
     o3y = by + r3 * np.cos(beta)
-    dx, dy = o3x - o1x, o3y - o1y
+    # o3 - o1 = (B - A) + r1 (n(beta) - n(alpha)) + (r3 - r1) n(beta), the normals' difference by
+    # half angles: full relative precision when the terminal circles nearly coincide (A ~ B)
+    h = 0.5 * np.remainder(beta - alpha + np.pi, TWO_PI) - 0.5 * np.pi
+    two_sin_h = 2.0 * np.sin(h)
+    dx = (bx - ax) - r1 * two_sin_h * np.cos(alpha + h) - (r3 - r1) * np.sin(beta)
+    dy = (by - ay) - r1 * two_sin_h * np.sin(alpha + h) + (r3 - r1) * np.cos(beta)
     dist = np.hypot(dx, dy)
     a_bar = 0.5 * np.abs(r3 - r1)
     c_bar = 0.5 * dist

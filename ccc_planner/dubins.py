@@ -160,10 +160,35 @@ def _local_poses(start: Pose, goal: Pose) -> tuple[Pose, Pose]:
     return Pose(0.0, 0.0, start.theta), Pose(goal.x - start.x, goal.y - start.y, goal.theta)
 
 
-def _centre_vector(a: Pose, b: Pose, r1: float, r3: float) -> tuple[tuple[float, float], tuple[float, float], float]:
+def _centre_vector(a: Pose, b: Pose, r1: float, r3: float
+                   ) -> tuple[tuple[float, float], tuple[float, float], tuple[float, float], float]:
+    """Centres c1 (at ``a``, radius ``r1``) and c3 = c1 + v (at ``b``, ``r3``), v and |v| (metres).
+
+    ``v = (b - a) + r1 (n(beta) - n(alpha)) + (r3 - r1) n(beta)`` with the
+    difference of the unit normals by half angles, so ``v`` keeps its full
+    relative precision when the two circles (nearly) coincide.
+    """
     c1 = turning_center(a, r1)
-    c3 = turning_center(b, r3)
-    return c1, c3, math.hypot(c3[0] - c1[0], c3[1] - c1[1])
+    h = 0.5 * math.remainder(b.theta - a.theta, 2.0 * math.pi)
+    m = a.theta + h
+    two_sin_h = 2.0 * math.sin(h)
+    nbx, nby = -math.sin(b.theta), math.cos(b.theta)
+    vx = (b.x - a.x) - r1 * two_sin_h * math.cos(m) + (r3 - r1) * nbx
+    vy = (b.y - a.y) - r1 * two_sin_h * math.sin(m) + (r3 - r1) * nby
+    return c1, (c1[0] + vx, c1[1] + vy), (vx, vy), math.hypot(vx, vy)
+
+
+def _inner_tangent_squared(a: Pose, b: Pose, r1: float) -> float:
+    """|c3 - c1|^2 - 4 r^2 (m^2) for r3 = -r1 (LSR / RSL), without cancellation.
+
+    With w = b - a and s = n(alpha) + n(beta): |w - r1 s|^2 - 4 r^2 =
+    |w|^2 - 2 r1 w.s - 4 r^2 sin^2(h), h = (beta - alpha) / 2.
+    """
+    h = 0.5 * math.remainder(b.theta - a.theta, 2.0 * math.pi)
+    wx, wy = b.x - a.x, b.y - a.y
+    sx = -(math.sin(a.theta) + math.sin(b.theta))
+    sy = math.cos(a.theta) + math.cos(b.theta)
+    return wx * wx + wy * wy - 2.0 * r1 * (wx * sx + wy * sy) - 4.0 * r1 * r1 * math.sin(h) ** 2
 
 
 def _csc_lengths(word: str, a: Pose, b: Pose, r: float, scale: float) -> tuple[float, float, float] | None:
@@ -173,8 +198,7 @@ def _csc_lengths(word: str, a: Pose, b: Pose, r: float, scale: float) -> tuple[f
     normal, ``c3 - c1 = d u(phi) + (s3 - s1) r n(phi)``.
     """
     s1, s3 = _TURN_SIGN[word[0]], _TURN_SIGN[word[2]]
-    c1, c3, dist = _centre_vector(a, b, s1 * r, s3 * r)
-    vx, vy = c3[0] - c1[0], c3[1] - c1[1]
+    _, _, (vx, vy), dist = _centre_vector(a, b, s1 * r, s3 * r)
     if s1 == s3:
         if dist <= LENGTH_SNAP * scale:
             straight, phi = 0.0, a.theta
@@ -183,7 +207,7 @@ def _csc_lengths(word: str, a: Pose, b: Pose, r: float, scale: float) -> tuple[f
     else:
         if dist < 2.0 * r * (1.0 - EXIST_SLACK):
             return None
-        straight = math.sqrt(max(dist * dist - 4.0 * r * r, 0.0))
+        straight = math.sqrt(max(_inner_tangent_squared(a, b, s1 * r), 0.0))
         phi = math.atan2(vy, vx) - math.atan2(2.0 * s3 * r, straight)
         if straight <= LENGTH_SNAP * scale:
             straight = 0.0
@@ -200,10 +224,10 @@ def _ccc_lengths(word: str, a: Pose, b: Pose, r: float, scale: float) -> list[tu
     word is reported as not existing.
     """
     s = _TURN_SIGN[word[0]]
-    c1, c3, dist = _centre_vector(a, b, s * r, s * r)
+    c1, c3, (vx, vy), dist = _centre_vector(a, b, s * r, s * r)
     if dist <= LENGTH_SNAP * scale or dist > 4.0 * r * (1.0 + EXIST_SLACK):
         return []
-    vx, vy = (c3[0] - c1[0]) / dist, (c3[1] - c1[1]) / dist
+    vx, vy = vx / dist, vy / dist
     height = math.sqrt(max(4.0 * r * r - 0.25 * dist * dist, 0.0))
     mx, my = 0.5 * (c1[0] + c3[0]), 0.5 * (c1[1] + c3[1])
     solutions = []
@@ -313,8 +337,22 @@ class _LocalPairs(NamedTuple):
     nb: tuple[np.ndarray, np.ndarray]
 
     def centres(self, r1: np.ndarray, r3: np.ndarray):
-        """Turning centres (metres) of signed radii ``r1`` at the start and ``r3`` at the goal."""
-        return r1 * self.na[0], r1 * self.na[1], self.bx + r3 * self.nb[0], self.by + r3 * self.nb[1]
+        """Turning centres c1, c3 (metres) of signed radii ``r1`` at the start and ``r3`` at the goal,
+        and ``v = c3 - c1`` computed without cancellation (see :func:`_centre_vector`)."""
+        h = 0.5 * np.remainder(self.bth - self.ath + np.pi, TWO_PI) - 0.5 * np.pi
+        m = self.ath + h
+        two_sin_h = 2.0 * np.sin(h)
+        vx = self.bx - r1 * two_sin_h * np.cos(m) + (r3 - r1) * self.nb[0]
+        vy = self.by - r1 * two_sin_h * np.sin(m) + (r3 - r1) * self.nb[1]
+        c1x, c1y = r1 * self.na[0], r1 * self.na[1]
+        return c1x, c1y, c1x + vx, c1y + vy, vx, vy
+
+    def inner_tangent_squared(self, r1: np.ndarray) -> np.ndarray:
+        """|c3 - c1|^2 - 4 r^2 (m^2) for r3 = -r1, without cancellation (see :func:`_inner_tangent_squared`)."""
+        h = 0.5 * np.remainder(self.bth - self.ath + np.pi, TWO_PI) - 0.5 * np.pi
+        sx, sy = self.na[0] + self.nb[0], self.na[1] + self.nb[1]
+        return (self.bx * self.bx + self.by * self.by - 2.0 * r1 * (self.bx * sx + self.by * sy)
+                - 4.0 * r1 * r1 * np.sin(h) ** 2)
 
 
 def _word_signs(words: tuple[str, ...], position: int) -> np.ndarray | float:
@@ -332,8 +370,7 @@ def _csc_np(words, local, r, scale):
     s1, s3 = _word_signs(words, 0), _word_signs(words, 2)
     same_turn = words[0][0] == words[0][2]
     assert all((w[0] == w[2]) == same_turn for w in words)
-    c1x, c1y, c3x, c3y = local.centres(s1 * r, s3 * r)
-    vx, vy = c3x - c1x, c3y - c1y
+    _, _, _, _, vx, vy = local.centres(s1 * r, s3 * r)
     dist = np.hypot(vx, vy)
     if same_turn:
         exists = None
@@ -342,7 +379,7 @@ def _csc_np(words, local, r, scale):
         phi = np.where(coincident, ath, np.arctan2(vy, vx))
     else:
         exists = dist >= 2.0 * r * (1.0 - EXIST_SLACK)
-        straight = np.sqrt(np.maximum(dist * dist - 4.0 * r * r, 0.0))
+        straight = np.sqrt(np.maximum(local.inner_tangent_squared(s1 * r), 0.0))
         phi = np.arctan2(vy, vx) - np.arctan2(2.0 * s3 * r, straight)
         straight = np.where(straight <= LENGTH_SNAP * scale, 0.0, straight)
     eta = _unsigned_angle_np(s1 * (phi - ath)) * r
@@ -360,11 +397,11 @@ def _ccc_np(words, local, r, scale):
     words = (words,) if isinstance(words, str) else tuple(words)
     ath, bth = local.ath, local.bth
     s = _word_signs(words, 0)
-    c1x, c1y, c3x, c3y = local.centres(s * r, s * r)
-    dist = np.hypot(c3x - c1x, c3y - c1y)
+    c1x, c1y, c3x, c3y, vx, vy = local.centres(s * r, s * r)
+    dist = np.hypot(vx, vy)
     exists = (dist > LENGTH_SNAP * scale) & (dist <= 4.0 * r * (1.0 + EXIST_SLACK))
     safe = np.where(exists, dist, 1.0)
-    ux, uy = (c3x - c1x) / safe, (c3y - c1y) / safe
+    ux, uy = vx / safe, vy / safe
     height = np.sqrt(np.maximum(4.0 * r * r - 0.25 * dist * dist, 0.0))
     mx, my = 0.5 * (c1x + c3x), 0.5 * (c1y + c3y)
     side = np.array([1.0, -1.0]).reshape(2, 1, 1)  # both solutions at once: axis 0

@@ -20,7 +20,8 @@ Reachable lengths (metres):
   anti-parallel CSC path of Chen's lemma, so it is dropped too -- a perturbed
   pair has the gap, and no CCC path fills it.  When ``l1 >= l2`` there is no
   gap and the set is ``[l_m, inf)``;
-* ``"coincident"`` (A = B, i.e. ``l_m == 0``): ``{0} u [2 pi r_min, inf)``; ``l1 = 0`` and
+* ``"coincident"`` (A = B to within ``COINCIDENT_TOL``; ``l_m`` is 0 or round-off):
+  ``{l_m} u [2 pi r_min, inf)``; ``l1 = l_m`` and
   ``l2 = 2 pi r_min`` are reported as the bounds of the gap.
 
 Every ``>=`` test above is made with a relative tolerance ``GE_TOL`` (1e-12):
@@ -153,7 +154,8 @@ def _reachability_of(start: Pose, goal: Pose, r_min: float, v: ReachableInterval
     sets = tuple(name for name, held in zip(SET_NAMES, v.sets[0]) if held)
     if cls == "coincident":
         full_loop = TWO_PI * r_min
-        return Reachability(cls, (), shortest, 0.0, 0.0, full_loop, ((0.0, 0.0), (full_loop, math.inf)), r_min)
+        intervals = ((l_m, l_m), (full_loop, math.inf)) if v.has_gap[0] else ((l_m, math.inf),)
+        return Reachability(cls, (), shortest, l_m, l_m, full_loop, intervals, r_min)
     if cls != "Oc":
         return Reachability(cls, sets, shortest, l_m, None, None, ((l_m, math.inf),), r_min)
     l1, l2 = max(float(v.l1[0]), l_m), float(v.l2[0])
@@ -262,26 +264,27 @@ def reachable_intervals_and_pieces(starts: object, goals: object, r_min: object 
     index, l_m = _pick_shortest(totals, scale)
     index = _prefer_csc_over_artefact(pieces, totals, index, l_m, r, scale)
     best = pieces[index, :, np.arange(n)]  # (N, 3)
-    csc = index < 4
+    path_scale = np.maximum.reduce([np.ones(n), r, l_m])
+    eps = SAME_PATH_TOL * path_scale
+    as_csc, two_arc = _two_arc_as_csc(best, index, r, eps)
+    csc = (index < 4) | two_arc
     sets = np.stack(
         [
-            _ge_np(best[:, 0] / r, math.pi),
-            _ge_np(best[:, 2] / r, math.pi),
-            _ge_np(best[:, 1], 4.0 * r),
+            _ge_np(as_csc[:, 0] / r, math.pi),
+            _ge_np(as_csc[:, 2] / r, math.pi),
+            _ge_np(as_csc[:, 1], 4.0 * r),
             _ge_np(_centre_distance_np(p, q, -r), 4.0 * r),
             _ge_np(_centre_distance_np(p, q, r), 4.0 * r),
         ],
         axis=1,
     ) & csc[:, None]
-    coincident = l_m == 0.0
+    coincident = _nearly_coincident_np(p, q, r)
     in_o = sets.any(axis=1)
     in_oc = csc & ~in_o & ~coincident
     class_code = np.select([coincident, ~csc, in_o], [0, 1, 2], default=3)
 
     short_rows = [CANDIDATE_NAMES.index("LRL_short"), CANDIDATE_NAMES.index("RLR_short")]
     long_rows = [CANDIDATE_NAMES.index("LRL_long"), CANDIDATE_NAMES.index("RLR_long")]
-    path_scale = np.maximum.reduce([np.ones(n), r, l_m])
-    eps = SAME_PATH_TOL * path_scale
     codes, lengths = _compressed_np(pieces, eps)
     # a short CCC word that degenerates into a CSC path is that path, not a CCC
     same = _same_path_np(codes[short_rows][:, None], lengths[short_rows][:, None], codes[None, :4],
@@ -297,10 +300,42 @@ def reachable_intervals_and_pieces(starts: object, goals: object, r_min: object 
 
     l1 = np.where(in_oc, l1, np.nan)
     l2 = np.where(in_oc, l2, np.nan)
-    l1 = np.where(coincident, 0.0, l1)
+    l1 = np.where(coincident, l_m, l1)
     l2 = np.where(coincident, TWO_PI * r, l2)
-    has_gap = coincident | (in_oc & (l1 < l2))
+    has_gap = (coincident | in_oc) & (l1 < l2)
     return ReachableIntervals(l_m, l1, l2, has_gap, class_code, sets, index), pieces
+
+
+#: Poses this close (position in metres and r_min x heading, relative to max(1, 2 pi r_min)) are coincident:
+#: half the planner's length tolerance for every length of the upper interval [2 pi r_min, inf).
+COINCIDENT_TOL = 5e-10
+
+
+def _nearly_coincident_np(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """A = B to within ``COINCIDENT_TOL``: the set is {l_m} u [2 pi r_min, inf) with l_m ~ 0.
+
+    Closer than that, a nearly empty Dubins word (e.g. a 1e-10 m arc fixing a
+    1e-10 rad heading) is round-off, not a path that makes lengths below a full
+    loop reachable.
+    """
+    tol = COINCIDENT_TOL * np.maximum(1.0, TWO_PI * r)
+    dist = np.hypot(q[:, 0] - p[:, 0], q[:, 1] - p[:, 1])
+    turn = np.abs(np.remainder(q[:, 2] - p[:, 2] + math.pi, TWO_PI) - math.pi)
+    return (dist <= tol) & (turn * r <= tol)
+
+
+def _two_arc_as_csc(best: np.ndarray, index: np.ndarray, r: np.ndarray, eps: np.ndarray):
+    """A CCC shortest word with an empty outer arc and a middle arc under pi r_min is a
+    two-arc CSC path with an empty straight (LRL (0, m, z) = RSL (m, 0, z); (e, m, 0) = LSR (e, 0, m)).
+
+    Returns the (eta, d, zeta) pieces (N, 3) to classify with, and where that applies.
+    """
+    first_empty, last_empty = best[:, 0] <= eps, best[:, 2] <= eps
+    two_arc = (index >= 4) & (best[:, 1] < math.pi * r * (1 - ARTEFACT_TOL)) & (first_empty | last_empty)
+    zero = np.zeros_like(best[:, 0])
+    shifted = np.where(first_empty[:, None], np.stack([best[:, 1], zero, best[:, 2]], axis=1),
+                       np.stack([best[:, 0], zero, best[:, 1]], axis=1))
+    return np.where(two_arc[:, None], shifted, best), two_arc
 
 
 #: A "shortest" CCC word this close (relative to scale) to a CSC word, with a middle arc under pi r_min, is round-off.

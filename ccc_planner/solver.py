@@ -138,7 +138,8 @@ def _illinois(g: FamilyGeometry, pole, a, b, fa, fb, loop1, loop3, target, ftol)
     done = np.zeros(a.shape, dtype=bool)
     for it in range(200):
         denom = fb - fa
-        rf = np.where(denom != 0, (a * fb - b * fa) / np.where(denom != 0, denom, 1.0), 0.5 * (a + b))
+        with np.errstate(over="ignore", invalid="ignore"):  # a non-finite secant step is replaced by bisection
+            rf = np.where(denom != 0, (a * fb - b * fa) / np.where(denom != 0, denom, 1.0), 0.5 * (a + b))
         bad = ~((rf > np.minimum(a, b)) & (rf < np.maximum(a, b))) | (it % 5 == 4)
         c = np.where(done, c, np.where(bad, 0.5 * (a + b), rf))
         m = evaluate(g, pole, loop1, loop3, c)

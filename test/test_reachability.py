@@ -322,3 +322,41 @@ def test_invariant_under_rigid_motion(start, goal, r, tx, ty, rot):
         if x is not None:
             assert y == pytest.approx(x, abs=eps)
     assert len(a.intervals) == len(b.intervals)
+
+
+# --------------------------------------------------------------------------- degenerate pairs at the tolerance
+# (found by bench/fuzz.py): poses equal to within round-off, goals a micrometre straight ahead
+
+
+def test_poses_equal_to_round_off_are_coincident():
+    """Same position, headings 3.7e-10 rad apart: a 1e-10 m Dubins word is round-off, not a path that
+    makes lengths below a full loop reachable."""
+    from ccc_planner import UnreachableLengthError, plan
+
+    start = (5.211639017969154, -1.1658416008906225, 0.906529556765814)
+    goal = (5.211639017969154, -1.1658416008906225, 0.9065295563914972)
+    r = 0.6755795792011796
+    reach = reachable_lengths(start, goal, r)
+    assert reach.reachability_class == "coincident" and reach.has_gap
+    (lo, hi), (loop, top) = reach.intervals
+    assert lo == hi < 1e-9 and loop == pytest.approx(2 * math.pi * r) and math.isinf(top)
+    with pytest.raises(UnreachableLengthError):
+        plan(start, goal, 0.3236870470683646, r)
+    for length in (loop, 1.5 * loop):
+        assert_valid_path(plan(start, goal, length, r), start, goal, length, r)
+
+
+def test_goal_a_micrometre_straight_ahead_has_the_gap():
+    """B 1e-6 m ahead of A with r_min 2.5 m: a path of 0.9 mm cannot come back to B; LSR's straight is
+    sqrt(D^2 - 4 r^2) with D ~ 2 r, computed without cancellation so LSR is seen to be the bare straight."""
+    from ccc_planner import UnreachableLengthError, plan
+
+    start = (-5.7600991541134565, 1.891375262082704, -0.12728535686560913)
+    goal = (-5.760098162203306, 1.8913751351407724, -0.12728535686560913)
+    r = 2.524414020142706
+    reach = reachable_lengths(start, goal, r)
+    assert reach.has_gap and reach.l_m == pytest.approx(1e-6, rel=1e-3)
+    assert reach.l2 > 2 * math.pi * r * 0.99
+    with pytest.raises(UnreachableLengthError):
+        plan(start, goal, 0.0008904518721807491, r)
+    assert_valid_path(plan(start, goal, reach.l2, r), start, goal, reach.l2, r)
