@@ -17,7 +17,7 @@ from .dubins import DubinsPath, shortest_path
 from .errors import CCCPlannerError, InvalidInputError, PlanningFailure, UnreachableLengthError
 from .geometry import Pose, Segment, Trajectory
 from .reachability import Reachability, reachable_lengths
-from .solver import OBJECTIVES, plan, plan_all
+from .solver import OBJECTIVES, plan, plan_all, plan_with_reachability
 
 __all__ = [
     "OBJECTIVES",
@@ -32,6 +32,7 @@ __all__ = [
     "UnreachableLengthError",
     "plan",
     "plan_all",
+    "plan_with_reachability",
     "reachable_lengths",
     "shortest_path",
 ]

@@ -323,7 +323,8 @@ def _middle_arc(c1x, c1y, c2x, c2y, theta1, kappa2, touch):
     forward = dot >= 0.0
     short = (phi2 < math.pi / 3) & forward
     curved = abs_kappa > 0.0
-    long_len = np.where(curved, phi2 / np.where(curved, abs_kappa, 1.0), np.inf)
+    with np.errstate(over="ignore"):  # |kappa2| ~ 1e-310: a practically straight arc of infinite length
+        long_len = np.where(curved, phi2 / np.where(curved, abs_kappa, 1.0), np.inf)
     x = np.minimum(np.maximum(x, 0.0), 1.0)
     asin_x = np.arcsin(x)  # once for both the length (asin(x) / x) and the angle
     len2 = np.where(short, chord * _asin_over_x(x, asin_x), long_len)

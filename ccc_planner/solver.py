@@ -46,7 +46,7 @@ from .ccc import (
 from .dubins import DubinsPath, candidate_segment_lengths, dubins_candidates
 from .errors import InvalidInputError, PlanningFailure, UnreachableLengthError
 from .geometry import TWO_PI, Pose, Segment, Trajectory, arc_segment, as_pose, nonnegative_finite, positive_finite
-from .reachability import _reachable_lengths, snap_length
+from .reachability import Reachability, _reachable_lengths, snap_length
 
 OBJECTIVES = ("paper", "smoothest")
 #: Terminal-radius signs (r1, r3) of the four families of the paper's strategies.
@@ -657,14 +657,26 @@ def plan(start: object, goal: object, length: float, r_min: float = 1.0, objecti
     smallest curvature jump).  At most three segments, G1 joins, every
     |radius| >= r_min.
     """
-    if objective != "paper":
-        return plan_all(start, goal, length, r_min, objective)[0]
+    return plan_with_reachability(start, goal, length, r_min, objective)[0]
+
+
+def plan_with_reachability(start: object, goal: object, length: float, r_min: float = 1.0,
+                           objective: str = "paper") -> tuple[Trajectory, Reachability]:
+    """:func:`plan`, and the reachable-length set the length was checked against (computed once)."""
     a, b, L, r = _validate(start, goal, length, r_min, objective)
-    target, pieces, candidates = _reachable_target_and_candidates(a, b, L, r)
-    (best,) = solve_queries(np.array([a]), np.array([b]), np.array([target]), np.array([r]), pieces, [candidates])
+    reach, pieces, candidates = _reachable_lengths(a, b, r)
+    if not reach.contains(L):
+        raise UnreachableLengthError(L, reach.intervals)
+    target = snap_length(reach.intervals, L)
+    if objective == "paper":
+        (best,) = solve_queries(np.array([a]), np.array([b]), np.array([target]), np.array([r]), pieces,
+                                [candidates])
+    else:
+        best = min(_smoothest_candidates(a, b, target, r), key=_smooth_key, default=None)
     if best is None:
         raise PlanningFailure(f"no CCC path of length {L!r} found from {a} to {b} (r_min {r}) although reachable")
-    return _as_desired(best, L)
+    return _as_desired(best, L), reach
 
 
-__all__ = ["OBJECTIVES", "member_keys", "plan", "plan_all", "problem_scale", "solve_families", "solve_queries"]
+__all__ = ["OBJECTIVES", "member_keys", "plan", "plan_all", "plan_with_reachability", "problem_scale",
+           "solve_families", "solve_queries"]

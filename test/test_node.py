@@ -535,7 +535,7 @@ def test_unexpected_exception_is_unknown_and_node_survives(planner: Planner, mon
     def boom(*args, **kwargs):
         raise RuntimeError("boom")
 
-    monkeypatch.setattr(node_module, "plan", boom)
+    monkeypatch.setattr(node_module, "plan_with_reachability", boom)
     resp = compute(planner, _request(pose_msg(*START), pose_msg(*GOAL), LENGTH))
     assert resp.error_code == R.UNKNOWN and "boom" in resp.error_msg
     planner.send(pose_msg(*START), pose_msg(*GOAL), LENGTH)

@@ -43,7 +43,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from std_msgs.msg import Float64, Header
 from visualization_msgs.msg import MarkerArray
 
-from ccc_planner import OBJECTIVES, plan, reachable_lengths
+from ccc_planner import OBJECTIVES, plan_with_reachability, reachable_lengths
 from ccc_planner.errors import InvalidInputError, UnreachableLengthError, format_intervals
 from ccc_planner.geometry import Trajectory
 from ccc_planner.ros import convert
@@ -226,14 +226,13 @@ def plan_request(start: PoseStamped, goal: PoseStamped, target: Target, cfg: Con
     start_pose, goal_pose, frame = convert.poses_from_stamped(start, goal, cfg.global_frame)
     length = desired_length_of(target, cfg.speed)
     try:
-        traj = plan(start_pose, goal_pose, length, r_min=cfg.r_min, objective=objective)
+        traj, reach = plan_with_reachability(start_pose, goal_pose, length, r_min=cfg.r_min, objective=objective)
     except UnreachableLengthError as exc:
         if target.kind == "time":
             raise UnreachableLengthError(
                 length, exc.reachable, what="arrival time", unit="s", scale=cfg.speed
             ) from None
         raise
-    reach = reachable_lengths(start_pose, goal_pose, r_min=cfg.r_min)
     return PlanResult(traj, frame, tuple(reach.intervals), target, start.header.stamp)
 
 
