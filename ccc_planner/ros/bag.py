@@ -443,8 +443,26 @@ def _play_messages(
         upcoming = next(messages, None)
     if clock is not None:
         clock.publish(last_ns)
+    _wait_for_delivery([t.publisher for t in topics.values()])
     _log(f"played {count} messages on {len(topics)} topics")
     return 0
+
+
+#: Longest wait (s) at the end of playback for reliable subscribers to acknowledge every message.
+DELIVERY_TIMEOUT = 5.0
+
+
+def _wait_for_delivery(publishers: Sequence[Any]) -> None:
+    """Block until reliable subscribers have acknowledged what was published: the process exits right
+    after playing, and a reliable message still in flight when its publisher goes would be lost."""
+    from rclpy.duration import Duration
+    from rclpy.qos import ReliabilityPolicy
+
+    for pub in publishers:
+        if pub.qos_profile.reliability == ReliabilityPolicy.RELIABLE and not pub.wait_for_all_acked(
+            Duration(seconds=DELIVERY_TIMEOUT)
+        ):
+            _log(f"warning: not every message on {pub.topic_name} was acknowledged within {DELIVERY_TIMEOUT:g} s")
 
 
 def play(opts: PlayOptions, ros_args: Sequence[str] = ()) -> int:
