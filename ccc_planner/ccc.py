@@ -292,8 +292,13 @@ def _evaluate(g: FamilyGeometry, k, loop1, loop3, offset) -> FamilyMember:
         phi1 = np.where(np.asarray(loop1) & (phi1 == 0.0), TWO_PI, phi1)
     if loop3 is not False:
         phi3 = np.where(np.asarray(loop3) & (phi3 == 0.0), TWO_PI, phi3)
+    # chord c2 - c1 = (o3 - o1) - r3 w3 + r1 w1, in the frame of n where o3 - o1 = (2 c_bar, 0): no
+    # cancellation of absolute coordinates, so a chord of 1e-8 m keeps its direction (A ~ B)
+    chl_x = 2.0 * cb + psi * (g.r1 * (ab + cb * ck) / den1 - g.r3 * (ab - cb * ck) / den3)
+    chl_y = pbs * (g.r1 / den1 - g.r3 / den3)
+    chx, chy = g.nx * chl_x - g.ny * chl_y, g.ny * chl_x + g.nx * chl_y
     touch = 1e-12 * (1.0 + np.abs(g.r1) + np.abs(g.r3) + g.c_bar)
-    phi2, len2 = _middle_arc(c1x, c1y, c2x, c2y, theta1, kappa2, touch)
+    phi2, len2 = _middle_arc(chx, chy, theta1, kappa2, touch)
     len1 = np.abs(g.r1) * phi1
     len3 = np.abs(g.r3) * phi3
     length = len1 + len2 + len3
@@ -301,16 +306,16 @@ def _evaluate(g: FamilyGeometry, k, loop1, loop3, offset) -> FamilyMember:
     return FamilyMember(k, c1x, c1y, c2x, c2y, theta1, theta2, kappa2, phi1, phi2, phi3, len1, len2, len3, length)
 
 
-def _middle_arc(c1x, c1y, c2x, c2y, theta1, kappa2, touch):
+def _middle_arc(chx, chy, theta1, kappa2, touch):
     """Unsigned angle and length (metres) of the middle arc from c1 to c2.
 
-    The chord makes the half turn angle with the heading at c1.  Short arcs
-    use ``chord * asin(x) / x`` (exact as kappa -> 0); long ones angle/|kappa|.
+    ``chx``, ``chy``: the chord c2 - c1 (metres).  The chord makes the half
+    turn angle with the heading at c1.  Short arcs use ``chord * asin(x) / x``
+    (exact as kappa -> 0); long ones angle/|kappa|.
     A straight (kappa = 0) running backwards has infinite length.  A chord
     shorter than ``touch`` (metres) means c1 = c2 (the Circle-Circle limit):
     no middle arc.
     """
-    chx, chy = c2x - c1x, c2y - c1y
     chord = np.hypot(chx, chy)
     tx, ty = np.cos(theta1), np.sin(theta1)
     dot = tx * chx + ty * chy

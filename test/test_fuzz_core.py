@@ -202,6 +202,17 @@ FUZZ_REGRESSIONS = {
     "word_endpoint_near_coincident_interior": Case(
         (-8.005238427299767, -8.305004161065819, 1.1139010756997514),
         (-8.005238426858604, -8.305004160168393, 1.1139010756997514), 12.973575914615008, 2.833047509659142),
+    # same position, headings 1.6e-8 / 7e-9 / 9e-9 rad apart: the chord c2 - c1 of the middle arc (~1e-8 m) lost its
+    # direction when taken from absolute coordinates, so the loop members failed the consistency check
+    "same_position_heading_1e-8_interior": Case(
+        (-7.178022711887017, -6.397886083141648, 1.6138103344003927),
+        (-7.178022711887017, -6.397886083141648, 1.613810317901377), 14.924827562710863, 1.094629228408373),
+    "same_position_heading_7e-9_long": Case(
+        (-1.6369170157440438, -3.60252858841021, -1.1601587212807352),
+        (-1.6369170157440438, -3.60252858841021, -1.1601587283109338), 23.745392089338267, 1.713616279450859),
+    "same_position_heading_9e-9_right": Case(
+        (0.4973680985759765, -2.533946839387644, 2.1222690707161695),
+        (0.4973680985759765, -2.533946839387644, 2.1222690800596067), 20.30364241518314, 1.53880469887616),
     # smoothest objective, goal 1.9e-8 m ahead on the start circle, L = 1.8e-8 m (= l_m): PlanningFailure
     "smoothest_tiny_length_on_start_circle": Case(
         (-5.442988592128958, -10.0, -0.6117513183281109),
