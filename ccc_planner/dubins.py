@@ -297,10 +297,6 @@ def _unsigned_angle_np(angle: np.ndarray) -> np.ndarray:
     return a
 
 
-def _heading_on_circle_np(cx, cy, signed_radius, px, py):
-    return np.arctan2((px - cx) / signed_radius, -(py - cy) / signed_radius)
-
-
 def _validated_arrays(starts: object, goals: object, r_min: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     arrays = []
     for name, value in (("starts", starts), ("goals", goals)):
@@ -327,7 +323,8 @@ def _validated_arrays(starts: object, goals: object, r_min: object) -> tuple[np.
 
 
 class _LocalPairs(NamedTuple):
-    """Pairs with the start position at the origin, and the left normals of both headings (precomputed)."""
+    """Pairs with the start position at the origin, the left normals of both headings, and
+    ``n(alpha) - n(beta) = (2 sin h cos m, 2 sin h sin m)`` (h = half the turn, m = alpha + h), precomputed."""
 
     ath: np.ndarray
     bth: np.ndarray
@@ -335,24 +332,31 @@ class _LocalPairs(NamedTuple):
     by: np.ndarray
     na: tuple[np.ndarray, np.ndarray]
     nb: tuple[np.ndarray, np.ndarray]
+    normal_gap: tuple[np.ndarray, np.ndarray]
+    sin_h_squared: np.ndarray
+
+    @classmethod
+    def of(cls, p: np.ndarray, q: np.ndarray) -> _LocalPairs:
+        ath, bth = p[:, 2], q[:, 2]
+        h = 0.5 * np.remainder(bth - ath + np.pi, TWO_PI) - 0.5 * np.pi
+        sin_h = np.sin(h)
+        m = ath + h
+        return cls(ath, bth, q[:, 0] - p[:, 0], q[:, 1] - p[:, 1], (-np.sin(ath), np.cos(ath)),
+                   (-np.sin(bth), np.cos(bth)), (2.0 * sin_h * np.cos(m), 2.0 * sin_h * np.sin(m)), sin_h * sin_h)
 
     def centres(self, r1: np.ndarray, r3: np.ndarray):
         """Turning centres c1, c3 (metres) of signed radii ``r1`` at the start and ``r3`` at the goal,
         and ``v = c3 - c1`` computed without cancellation (see :func:`_centre_vector`)."""
-        h = 0.5 * np.remainder(self.bth - self.ath + np.pi, TWO_PI) - 0.5 * np.pi
-        m = self.ath + h
-        two_sin_h = 2.0 * np.sin(h)
-        vx = self.bx - r1 * two_sin_h * np.cos(m) + (r3 - r1) * self.nb[0]
-        vy = self.by - r1 * two_sin_h * np.sin(m) + (r3 - r1) * self.nb[1]
+        vx = self.bx - r1 * self.normal_gap[0] + (r3 - r1) * self.nb[0]
+        vy = self.by - r1 * self.normal_gap[1] + (r3 - r1) * self.nb[1]
         c1x, c1y = r1 * self.na[0], r1 * self.na[1]
         return c1x, c1y, c1x + vx, c1y + vy, vx, vy
 
     def inner_tangent_squared(self, r1: np.ndarray) -> np.ndarray:
         """|c3 - c1|^2 - 4 r^2 (m^2) for r3 = -r1, without cancellation (see :func:`_inner_tangent_squared`)."""
-        h = 0.5 * np.remainder(self.bth - self.ath + np.pi, TWO_PI) - 0.5 * np.pi
         sx, sy = self.na[0] + self.nb[0], self.na[1] + self.nb[1]
         return (self.bx * self.bx + self.by * self.by - 2.0 * r1 * (self.bx * sx + self.by * sy)
-                - 4.0 * r1 * r1 * np.sin(h) ** 2)
+                - 4.0 * r1 * r1 * self.sin_h_squared)
 
 
 def _word_signs(words: tuple[str, ...], position: int) -> np.ndarray | float:
@@ -397,17 +401,17 @@ def _ccc_np(words, local, r, scale):
     words = (words,) if isinstance(words, str) else tuple(words)
     ath, bth = local.ath, local.bth
     s = _word_signs(words, 0)
-    c1x, c1y, c3x, c3y, vx, vy = local.centres(s * r, s * r)
+    _, _, _, _, vx, vy = local.centres(s * r, s * r)
     dist = np.hypot(vx, vy)
     exists = (dist > LENGTH_SNAP * scale) & (dist <= 4.0 * r * (1.0 + EXIST_SLACK))
     safe = np.where(exists, dist, 1.0)
-    ux, uy = vx / safe, vy / safe
-    height = np.sqrt(np.maximum(4.0 * r * r - 0.25 * dist * dist, 0.0))
-    mx, my = 0.5 * (c1x + c3x), 0.5 * (c1y + c3y)
+    height = np.sqrt(np.maximum(4.0 * r * r - 0.25 * dist * dist, 0.0)) / safe  # per unit of v
     side = np.array([1.0, -1.0]).reshape(2, 1, 1)  # both solutions at once: axis 0
-    c2x, c2y = mx - side * height * uy, my + side * height * ux
-    th1 = _heading_on_circle_np(c1x, c1y, s * r, 0.5 * (c1x + c2x), 0.5 * (c1y + c2y))
-    th3 = _heading_on_circle_np(c3x, c3y, s * r, 0.5 * (c3x + c2x), 0.5 * (c3y + c2y))
+    # c2 - c1 and c2 - c3 = (c2 - c1) - v, relative vectors (no absolute coordinates); the tangent points
+    # t1, t3 lie half-way, so the headings there are those of motion along these directions' normals
+    e1x, e1y = 0.5 * vx - side * height * vy, 0.5 * vy + side * height * vx
+    th1 = np.arctan2(s * e1x, -s * e1y)
+    th3 = np.arctan2(s * (e1x - vx), -s * (e1y - vy))
     eta = _unsigned_angle_np(s * (th1 - ath)) * r
     mu = _unsigned_angle_np(-s * (th3 - th1)) * r
     zeta = _unsigned_angle_np(s * (bth - th3)) * r
@@ -436,9 +440,7 @@ def _scale_np(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
 
 def _candidate_pieces(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
     """``candidate_segment_lengths`` for validated arrays."""
-    ath, bth = p[:, 2], q[:, 2]
-    normal_a, normal_b = (-np.sin(ath), np.cos(ath)), (-np.sin(bth), np.cos(bth))
-    local = _LocalPairs(ath, bth, q[:, 0] - p[:, 0], q[:, 1] - p[:, 1], normal_a, normal_b)
+    local = _LocalPairs.of(p, q)
     scale = _scale_np(p, q, r)
     n = r.shape[0]
     parts = [_csc_np(WORDS[0:2], local, r, scale), _csc_np(WORDS[2:4], local, r, scale),
