@@ -8,6 +8,7 @@ gets a unique namespace, so concurrent test runs on one machine do not see each 
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import math
 import os
@@ -15,7 +16,7 @@ import threading
 import time
 import traceback
 import zlib
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 os.environ.setdefault("ROS_PYTHON_CHECK_FIELDS", "1")
@@ -52,6 +53,28 @@ def domain_id_for(module: str) -> int:
     if env:
         return int(env)
     return 1 + (os.getpid() * 31 + zlib.crc32(module.encode())) % 101
+
+
+def private_domain_id(module: str, salt: int) -> int:
+    """A domain id (1..201) for ``module`` alone, different from the one the environment sets
+    (for tests that start nodes of their own and must not see the rest of the suite)."""
+    inherited = os.environ.get("ROS_DOMAIN_ID", "")
+    d = 1 + (zlib.crc32(module.encode()) + salt * os.getpid()) % 200
+    return d + 1 if str(d) == inherited else d
+
+
+@contextlib.contextmanager
+def domain_env(domain_id: int) -> Iterator[None]:
+    """Set ``ROS_DOMAIN_ID`` (for child processes and new contexts) for the duration, then restore it."""
+    old = os.environ.get("ROS_DOMAIN_ID")
+    os.environ["ROS_DOMAIN_ID"] = str(domain_id)
+    try:
+        yield
+    finally:
+        if old is None:
+            os.environ.pop("ROS_DOMAIN_ID", None)
+        else:
+            os.environ["ROS_DOMAIN_ID"] = old
 
 
 def unique_namespace(prefix: str = "t") -> str:

@@ -19,7 +19,6 @@ from __future__ import annotations
 import math
 import os
 import sys
-import zlib
 from dataclasses import dataclass, field, replace
 from pathlib import Path as FsPath
 
@@ -36,7 +35,15 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from geometry_msgs.msg import PoseStamped  # noqa: E402
 from node_bench import NodeProcess  # noqa: E402
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
-from ros_helpers import RosEnv, TrajectoryView, pose_msg, unique_namespace, wait_for  # noqa: E402
+from ros_helpers import (  # noqa: E402
+    RosEnv,
+    TrajectoryView,
+    domain_env,
+    pose_msg,
+    private_domain_id,
+    unique_namespace,
+    wait_for,
+)
 from std_msgs.msg import Float64  # noqa: E402
 from validator import check_path  # noqa: E402
 
@@ -53,13 +60,6 @@ DEEP = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=Relia
 NAN, INF = math.nan, math.inf
 TINY = 5e-324  # smallest denormal
 WAIT = 20.0
-
-
-def _module_domain() -> int:
-    """A domain id (1..200) for this module alone, different from the one the environment sets."""
-    inherited = os.environ.get("ROS_DOMAIN_ID", "")
-    d = 1 + (zlib.crc32(__name__.encode()) + 7 * os.getpid()) % 200
-    return d + 1 if str(d) == inherited else d
 
 
 # --------------------------------------------------------------------------- independent expectation
@@ -237,21 +237,13 @@ def _value(status: DiagnosticStatus, key: str) -> str:
 
 @pytest.fixture(scope="module")
 def harness(ros_env: None):
-    old = os.environ.get("ROS_DOMAIN_ID")
-    os.environ["ROS_DOMAIN_ID"] = str(_module_domain())
-    try:
-        with RosEnv(__name__) as env:
-            h = Harness(env)
-            try:
-                h.good_request("start-up")
-                yield h
-            finally:
-                h.close()
-    finally:
-        if old is None:
-            os.environ.pop("ROS_DOMAIN_ID", None)
-        else:
-            os.environ["ROS_DOMAIN_ID"] = old
+    with domain_env(private_domain_id(__name__, 7)), RosEnv(__name__) as env:
+        h = Harness(env)
+        try:
+            h.good_request("start-up")
+            yield h
+        finally:
+            h.close()
 
 
 # --------------------------------------------------------------------------- tests

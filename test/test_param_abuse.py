@@ -12,7 +12,6 @@ from __future__ import annotations
 import math
 import os
 import sys
-import zlib
 from pathlib import Path as FsPath
 
 import pytest
@@ -29,7 +28,15 @@ from node_bench import NodeProcess  # noqa: E402
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue  # noqa: E402
 from rcl_interfaces.srv import GetParameters, SetParameters, SetParametersAtomically  # noqa: E402
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
-from ros_helpers import RosEnv, TrajectoryView, pose_msg, unique_namespace, wait_for  # noqa: E402
+from ros_helpers import (  # noqa: E402
+    RosEnv,
+    TrajectoryView,
+    domain_env,
+    pose_msg,
+    private_domain_id,
+    unique_namespace,
+    wait_for,
+)
 from std_msgs.msg import Float64  # noqa: E402
 from validator import assert_valid_path  # noqa: E402
 
@@ -45,12 +52,6 @@ GOOD = {"minimum_turning_radius": 1.5, "path_resolution": 0.1, "speed": 2.0, "ob
 DEEP = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
                   durability=DurabilityPolicy.VOLATILE)
 T = ParameterType
-
-
-def _module_domain() -> int:
-    inherited = os.environ.get("ROS_DOMAIN_ID", "")
-    d = 1 + (zlib.crc32(__name__.encode()) + 11 * os.getpid()) % 200
-    return d + 1 if str(d) == inherited else d
 
 
 def pv(type_: int, value: object = None) -> ParameterValue:
@@ -147,24 +148,16 @@ class Target:
 
 @pytest.fixture(scope="module")
 def target(ros_env: None):
-    old = os.environ.get("ROS_DOMAIN_ID")
-    os.environ["ROS_DOMAIN_ID"] = str(_module_domain())
-    try:
-        with RosEnv(__name__) as env:
-            t = Target(env)
-            try:
-                results = t.set([(n, _good_pv(n)) for n in GOOD])
-                assert all(r.successful for r in results), [r.reason for r in results]
-                t.assert_good_config("the good set")
-                yield t
-            finally:
-                assert t.node.alive(), t.node.log_text()
-                t.node.stop()
-    finally:
-        if old is None:
-            os.environ.pop("ROS_DOMAIN_ID", None)
-        else:
-            os.environ["ROS_DOMAIN_ID"] = old
+    with domain_env(private_domain_id(__name__, 11)), RosEnv(__name__) as env:
+        t = Target(env)
+        try:
+            results = t.set([(n, _good_pv(n)) for n in GOOD])
+            assert all(r.successful for r in results), [r.reason for r in results]
+            t.assert_good_config("the good set")
+            yield t
+        finally:
+            assert t.node.alive(), t.node.log_text()
+            t.node.stop()
 
 
 def test_every_abusive_set_is_refused_and_config_kept(target: Target) -> None:

@@ -207,15 +207,18 @@ def test_smoothest_maximises_the_smallest_radius():
             assert smooth.min_abs_radius >= other.min_abs_radius - 1e-9
 
 
+def _random_request(rng: np.random.Generator, at_l_m: bool = False) -> dict:
+    """A random request in a 20 m box, r_min in [0.5, 3], length l_m or up to 15 m above it."""
+    a = [*rng.uniform(-10, 10, 2), rng.uniform(-math.pi, math.pi)]
+    b = [*rng.uniform(-10, 10, 2), rng.uniform(-math.pi, math.pi)]
+    r = float(rng.uniform(0.5, 3))
+    length = reachable_lengths(a, b, r).l_m + (0.0 if at_l_m else float(rng.uniform(0, 15)))
+    return {"start": a, "goal": b, "length": length, "r_min": r}
+
+
 def test_batch_gives_the_same_paths_as_plan():
     rng = np.random.default_rng(11)
-    requests = []
-    for _ in range(60):
-        a = [*rng.uniform(-10, 10, 2), rng.uniform(-math.pi, math.pi)]
-        b = [*rng.uniform(-10, 10, 2), rng.uniform(-math.pi, math.pi)]
-        r = float(rng.uniform(0.5, 3))
-        requests.append({"start": a, "goal": b, "length": reachable_lengths(a, b, r).l_m + float(rng.uniform(0, 15)),
-                         "r_min": r})
+    requests = [_random_request(rng) for _ in range(60)]
     requests += [{"start": [0, 0, math.nan], "goal": [1, 1, 1], "length": 3.0}, {"goal": [1, 1, 1]},
                  {"start": list(EX1_A), "goal": list(ORIGIN), "length": 5.0}]
     results = plan_batch(requests)
@@ -237,13 +240,7 @@ def test_batch_in_chunks_gives_the_same_paths_as_plan(monkeypatch):
     from ccc_planner import batch
 
     rng = np.random.default_rng(12)
-    requests = []
-    for i in range(23):
-        a = [*rng.uniform(-10, 10, 2), rng.uniform(-math.pi, math.pi)]
-        b = [*rng.uniform(-10, 10, 2), rng.uniform(-math.pi, math.pi)]
-        r = float(rng.uniform(0.5, 3))
-        length = reachable_lengths(a, b, r).l_m + (0.0 if i % 4 == 0 else float(rng.uniform(0, 15)))
-        requests.append({"start": a, "goal": b, "length": length, "r_min": r})
+    requests = [_random_request(rng, at_l_m=i % 4 == 0) for i in range(23)]
     requests.insert(7, {"start": list(EX1_A), "goal": list(ORIGIN), "length": 5.0})  # unreachable: in the gap
     monkeypatch.setattr(batch, "CHUNK", 4)
     results = plan_batch(requests)

@@ -71,12 +71,8 @@ LATCHED_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
-DIAGNOSTICS_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=10,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-)
+#: /diagnostics: reliable, volatile, depth 10, like the inputs (what diagnostic aggregators subscribe with).
+DIAGNOSTICS_QOS = INPUT_QOS
 
 
 # --------------------------------------------------------------------------- parameters
