@@ -290,6 +290,9 @@ def reachable_intervals_and_pieces(starts: object, goals: object, r_min: object 
     same = _same_path_np(codes[short_rows][:, None], lengths[short_rows][:, None], codes[None, :4],
                          lengths[None, :4], eps)  # (2, 4, N)
     short_is_csc = (same & np.isfinite(totals[:4])).any(axis=1)
+    # an empty middle arc means the terminal circles coincide (goal on the start's circle): the word is
+    # then one circle's arc, a CSC path with an empty straight, whatever round-off did to that CSC word
+    short_is_csc |= pieces[short_rows, 1] <= EMPTY_MIDDLE_TOL * path_scale
     short_totals = np.where(np.isnan(totals[short_rows]) | short_is_csc, -np.inf, totals[short_rows])
     l1 = np.maximum(short_totals.max(axis=0), l_m)
     cols = np.arange(n)
@@ -305,6 +308,11 @@ def reachable_intervals_and_pieces(starts: object, goals: object, r_min: object 
     has_gap = (coincident | in_oc) & (l1 < l2)
     return ReachableIntervals(l_m, l1, l2, has_gap, class_code, sets, index), pieces
 
+
+#: A short CCC word's middle arc this short (relative to max(1, r_min, l_m)) is empty: the pair is within
+#: that of "goal on the start's circle", whose set (the gap) it keeps; 10x the same-path tolerance because
+#: perturbations of that size decide between a short arc and a near-full loop of the last arc.
+EMPTY_MIDDLE_TOL = 1e-8
 
 #: Poses this close (position in metres and r_min x heading, relative to max(1, 2 pi r_min)) are coincident:
 #: half the planner's length tolerance for every length of the upper interval [2 pi r_min, inf).

@@ -360,3 +360,19 @@ def test_goal_a_micrometre_straight_ahead_has_the_gap():
     with pytest.raises(UnreachableLengthError):
         plan(start, goal, 0.0008904518721807491, r)
     assert_valid_path(plan(start, goal, reach.l2, r), start, goal, reach.l2, r)
+
+
+def test_goal_a_nanoradian_off_the_start_circle_keeps_the_gap():
+    """B on A's right circle after 0.85 rad, its heading 2e-9 rad off: the short RLR's middle arc is ~1e-9 m,
+    so that word is the circle's arc (not a CCC path widening [l_m, l1]); the on-circle gap stays."""
+    from ccc_planner import UnreachableLengthError, plan
+
+    start = (-0.18039434950277933, -3.2227693717521855, -2.082463545642365)
+    goal = (-0.9956038830416579, -3.8220880977809673, -2.932835647898149)
+    r = 1.2264593132301165
+    reach = reachable_lengths(start, goal, r)
+    assert reach.has_gap and reach.l1 == pytest.approx(reach.l_m) and reach.l2 > 8.7
+    with pytest.raises(UnreachableLengthError):
+        plan(start, goal, 2.7668461749844324, r)
+    for length in (reach.l_m, reach.l2, 20.0):
+        assert_valid_path(plan(start, goal, length, r), start, goal, length, r)
