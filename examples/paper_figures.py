@@ -24,13 +24,10 @@ import math
 from collections.abc import Sequence
 from pathlib import Path
 
-import numpy as np
-
 from ccc_planner import cli, plan, plan_all, shortest_path
-from ccc_planner.ccc import evaluate, family_geometry, member_trajectory
-from ccc_planner.geometry import Trajectory
+from ccc_planner.geometry import Pose, Trajectory
 from ccc_planner.plotting import plot_paths
-from ccc_planner.solver import problem_scale, solve_families
+from ccc_planner.solver import GRID_POINTS, _family_paths
 
 R_MIN = 1.0
 ORIGIN = (0.0, 0.0, 0.0)
@@ -58,15 +55,9 @@ EX2_TABLE = (
 
 def family_paths(start: Sequence[float], goal: Sequence[float], length: float, r_min: float,
                  r1: float, r3: float) -> list[Trajectory]:
-    """Every valid member of the family (r1, r3) (metres) of the given length (metres)."""
-    g = family_geometry(np.array([start], float), np.array([goal], float), np.array([r1]), np.array([r3]))
-    ftol = 1e-10 * problem_scale(start, goal, length, r_min)
-    fam, ks, loops1, loops3 = solve_families(g, length, r_min, ftol)
-    paths = []
-    for f, k, loop1, loop3 in zip(fam, ks, loops1, loops3):
-        gi = g.take(np.array(f))
-        paths.append(member_trajectory(gi, evaluate(gi, np.array(k), bool(loop1), bool(loop3)), r_min, length))
-    return paths
+    """Every valid member of the family (r1, r3) (metres) of the given length (metres), found by the
+    solver's own family search (all branches, near-pole cuts)."""
+    return _family_paths(Pose(*start), Pose(*goal), length, r_min, [r1], [r3], grid=16 * GRID_POINTS)
 
 
 def nearest_k(paths: Sequence[Trajectory], k: float) -> Trajectory | None:

@@ -93,3 +93,26 @@ def test_core_and_cli_do_not_import_matplotlib():
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([repo, os.environ.get("PYTHONPATH", "")])}
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=True, env=env)
     assert proc.stdout.strip() == "False"
+
+
+def test_paper_figures_script_reproduces_both_examples(tmp_path, capsys):
+    """examples/paper_figures.py runs end to end: every tabled Example 1 length is found in the paper's
+    family, Example 2's k agree with the paper's table, and the four README figures are written."""
+    import importlib.util
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[1] / "examples" / "paper_figures.py"
+    spec = importlib.util.spec_from_file_location("paper_figures", script)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    assert module.main(["--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert out.count("(table family)") == len(module.EX1_TABLE), out
+    assert "no valid member" not in out, out
+    for name in ("example1.png", "example2.png", "example_path.png", "example_reach.png"):
+        assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    for r1, r3, _, k, _ in module.EX2_TABLE:
+        traj = module.nearest_k(module.family_paths(module.EX2_START, module.ORIGIN, module.EX2_LENGTH,
+                                                    module.R_MIN, r1, r3), k)
+        assert traj is not None and abs(math.remainder(traj.k - k, 2 * math.pi)) < 5e-3
+        assert_valid_path(traj, module.EX2_START, module.ORIGIN, module.EX2_LENGTH, module.R_MIN)
