@@ -34,6 +34,7 @@ from .ccc import (
     HALF_PI,
     FamilyGeometry,
     FamilyMember,
+    assemble,
     consistency_error,
     curvature_limit_parameters,
     evaluate,
@@ -349,15 +350,12 @@ def _with_full_loop(path: Trajectory, at_start: bool, signed_radius: float, desi
     pose = path.start if at_start else path.end_pose
     center = arc_segment(pose, signed_radius, 0.0).center
     loop = Segment(signed_radius, center, pose, pose, TWO_PI, TWO_PI * abs(signed_radius))
-    segs = (loop, *path.segments) if at_start else (*path.segments, loop)
-    changeovers = tuple((a.end.x, a.end.y) for a, b in zip(segs, segs[1:]) if a.curvature != b.curvature)
-    return dataclasses.replace(path, word="".join(s.letter for s in segs), segments=segs,
-                               length=math.fsum(s.length for s in segs), desired_length=desired_length,
-                               changeover_points=changeovers)
+    segs = [loop, *path.segments] if at_start else [*path.segments, loop]
+    return assemble(segs, path.start, path.goal, desired_length, path.r_min, path.r1, path.r2, path.r3, path.k)
 
 
 def _looped_dubins_paths(start: Pose, goal: Pose, length: float, r_min: float,
-                         candidates: list[DubinsPath] | None = None) -> list[Trajectory]:
+                         candidates: list[DubinsPath]) -> list[Trajectory]:
     """Dubins paths of at most two pieces plus one full loop of radius r_min at an end.
 
     Length ``l + 2 pi r_min``: Chen's ``l_m + 2 pi r_min`` bound is attained this way
@@ -366,7 +364,7 @@ def _looped_dubins_paths(start: Pose, goal: Pose, length: float, r_min: float,
     """
     tol = LENGTH_TOL * problem_scale(start, goal, length, r_min)
     paths = []
-    for p in dubins_candidates(start, goal, r_min) if candidates is None else candidates:
+    for p in candidates:
         if abs(p.length + TWO_PI * r_min - length) > tol:
             continue
         base = p.to_trajectory(length)
@@ -441,20 +439,16 @@ def member_keys(g: FamilyGeometry, m: FamilyMember) -> tuple[np.ndarray, np.ndar
     return changeovers, np.round(peak, 12), np.round(jump, 12)
 
 
-def _reachable_target(start: Pose, goal: Pose, length: float, r_min: float) -> float:
-    """The length to plan (metres): ``length`` itself, or the nearest reachable length when
-    ``length`` lies within the acceptance tolerance outside the set; raises when unreachable."""
-    return _reachable_target_and_candidates(start, goal, length, r_min)[0]
-
-
-def _reachable_target_and_candidates(start: Pose, goal: Pose, length: float, r_min: float
-                                     ) -> tuple[float, np.ndarray, list[DubinsPath]]:
-    """:func:`_reachable_target` and the Dubins candidates the reachable set was computed from
-    (vectorised pieces (8, 3, 1) and the scalar list), so the solve does not compute them again."""
+def _checked_reachability(start: Pose, goal: Pose, length: float, r_min: float
+                          ) -> tuple[Reachability, float, np.ndarray, list[DubinsPath]]:
+    """The reachable set, the length to plan (metres: ``length`` itself, or the nearest reachable
+    length when ``length`` lies within the acceptance tolerance outside the set), and the Dubins
+    candidates the set was computed from (vectorised pieces (8, 3, 1) and the scalar list, so the
+    solve does not compute them again); raises :class:`UnreachableLengthError` outside the set."""
     reach, pieces, candidates = _reachable_lengths(start, goal, r_min)
     if not reach.contains(length):
         raise UnreachableLengthError(length, reach.intervals)
-    return snap_length(reach.intervals, length), pieces, candidates
+    return reach, snap_length(reach.intervals, length), pieces, candidates
 
 
 def _as_desired(path: Trajectory, desired_length: float) -> Trajectory:
@@ -637,7 +631,7 @@ def plan_all(start: object, goal: object, length: float, r_min: float = 1.0,
     :class:`InvalidInputError` on bad input.
     """
     a, b, L, r = _validate(start, goal, length, r_min, objective)
-    target = _reachable_target(a, b, L, r)
+    target = _checked_reachability(a, b, L, r)[1]
     if objective == "paper":
         paths = sorted(_paper_candidates(a, b, target, r), key=_paper_key)  # stable: keeps search order on ties
     else:
@@ -664,10 +658,7 @@ def plan_with_reachability(start: object, goal: object, length: float, r_min: fl
                            objective: str = "paper") -> tuple[Trajectory, Reachability]:
     """:func:`plan`, and the reachable-length set the length was checked against (computed once)."""
     a, b, L, r = _validate(start, goal, length, r_min, objective)
-    reach, pieces, candidates = _reachable_lengths(a, b, r)
-    if not reach.contains(L):
-        raise UnreachableLengthError(L, reach.intervals)
-    target = snap_length(reach.intervals, L)
+    reach, target, pieces, candidates = _checked_reachability(a, b, L, r)
     if objective == "paper":
         (best,) = solve_queries(np.array([a]), np.array([b]), np.array([target]), np.array([r]), pieces,
                                 [candidates])
