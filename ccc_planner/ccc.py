@@ -42,7 +42,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .geometry import ANGLE_SNAP, TWO_PI, Pose, Segment, Trajectory, turning_center
+from .geometry import ANGLE_SNAP, TWO_PI, Pose, Segment, Trajectory, normal_gap, turning_center
 
 HALF_PI = 0.5 * math.pi
 #: |cos k| below this (k within ~10 ulps of +-pi/2) is taken as exactly 0: a straight middle.
@@ -138,10 +138,9 @@ def family_geometry(start: np.ndarray, goal: np.ndarray, r1: np.ndarray, r3: np.
     o3y = by + r3 * np.cos(beta)
     # o3 - o1 = (B - A) + r1 (n(beta) - n(alpha)) + (r3 - r1) n(beta), the normals' difference by
     # half angles: full relative precision when the terminal circles nearly coincide (A ~ B)
-    h = 0.5 * np.remainder(beta - alpha + np.pi, TWO_PI) - 0.5 * np.pi
-    two_sin_h = 2.0 * np.sin(h)
-    dx = (bx - ax) - r1 * two_sin_h * np.cos(alpha + h) - (r3 - r1) * np.sin(beta)
-    dy = (by - ay) - r1 * two_sin_h * np.sin(alpha + h) + (r3 - r1) * np.cos(beta)
+    gap_x, gap_y, _ = normal_gap(alpha, beta)
+    dx = (bx - ax) - r1 * gap_x - (r3 - r1) * np.sin(beta)
+    dy = (by - ay) - r1 * gap_y + (r3 - r1) * np.cos(beta)
     dist = np.hypot(dx, dy)
     a_bar = 0.5 * np.abs(r3 - r1)
     c_bar = 0.5 * dist

@@ -45,6 +45,7 @@ from .geometry import (
     arc_segment,
     as_pose,
     heading_on_circle,
+    normal_gap,
     positive_finite,
     straight_segment,
     turning_center,
@@ -169,12 +170,9 @@ def _centre_vector(a: Pose, b: Pose, r1: float, r3: float
     relative precision when the two circles (nearly) coincide.
     """
     c1 = turning_center(a, r1)
-    h = 0.5 * math.remainder(b.theta - a.theta, 2.0 * math.pi)
-    m = a.theta + h
-    two_sin_h = 2.0 * math.sin(h)
-    nbx, nby = -math.sin(b.theta), math.cos(b.theta)
-    vx = (b.x - a.x) - r1 * two_sin_h * math.cos(m) + (r3 - r1) * nbx
-    vy = (b.y - a.y) - r1 * two_sin_h * math.sin(m) + (r3 - r1) * nby
+    gap_x, gap_y, _ = normal_gap(a.theta, b.theta)
+    vx = (b.x - a.x) - r1 * gap_x - (r3 - r1) * math.sin(b.theta)
+    vy = (b.y - a.y) - r1 * gap_y + (r3 - r1) * math.cos(b.theta)
     return c1, (c1[0] + vx, c1[1] + vy), (vx, vy), math.hypot(vx, vy)
 
 
@@ -184,11 +182,11 @@ def _inner_tangent_squared(a: Pose, b: Pose, r1: float) -> float:
     With w = b - a and s = n(alpha) + n(beta): |w - r1 s|^2 - 4 r^2 =
     |w|^2 - 2 r1 w.s - 4 r^2 sin^2(h), h = (beta - alpha) / 2.
     """
-    h = 0.5 * math.remainder(b.theta - a.theta, 2.0 * math.pi)
+    sin_h = normal_gap(a.theta, b.theta)[2]
     wx, wy = b.x - a.x, b.y - a.y
     sx = -(math.sin(a.theta) + math.sin(b.theta))
     sy = math.cos(a.theta) + math.cos(b.theta)
-    return wx * wx + wy * wy - 2.0 * r1 * (wx * sx + wy * sy) - 4.0 * r1 * r1 * math.sin(h) ** 2
+    return wx * wx + wy * wy - 2.0 * r1 * (wx * sx + wy * sy) - 4.0 * r1 * r1 * sin_h * sin_h
 
 
 def _csc_lengths(word: str, a: Pose, b: Pose, r: float, scale: float) -> tuple[float, float, float] | None:
@@ -338,19 +336,16 @@ class _LocalPairs(NamedTuple):
     @classmethod
     def of(cls, p: np.ndarray, q: np.ndarray) -> _LocalPairs:
         ath, bth = p[:, 2], q[:, 2]
-        h = 0.5 * np.remainder(bth - ath + np.pi, TWO_PI) - 0.5 * np.pi
-        sin_h = np.sin(h)
-        m = ath + h
+        gap_x, gap_y, sin_h = normal_gap(ath, bth)
         return cls(ath, bth, q[:, 0] - p[:, 0], q[:, 1] - p[:, 1], (-np.sin(ath), np.cos(ath)),
-                   (-np.sin(bth), np.cos(bth)), (2.0 * sin_h * np.cos(m), 2.0 * sin_h * np.sin(m)), sin_h * sin_h)
+                   (-np.sin(bth), np.cos(bth)), (gap_x, gap_y), sin_h * sin_h)
 
-    def centres(self, r1: np.ndarray, r3: np.ndarray):
-        """Turning centres c1, c3 (metres) of signed radii ``r1`` at the start and ``r3`` at the goal,
-        and ``v = c3 - c1`` computed without cancellation (see :func:`_centre_vector`)."""
+    def centre_vector(self, r1: np.ndarray, r3: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``v = c3 - c1`` (metres) of the turning circles of signed radii ``r1`` at the start and
+        ``r3`` at the goal, computed without cancellation (see :func:`_centre_vector`)."""
         vx = self.bx - r1 * self.normal_gap[0] + (r3 - r1) * self.nb[0]
         vy = self.by - r1 * self.normal_gap[1] + (r3 - r1) * self.nb[1]
-        c1x, c1y = r1 * self.na[0], r1 * self.na[1]
-        return c1x, c1y, c1x + vx, c1y + vy, vx, vy
+        return vx, vy
 
     def inner_tangent_squared(self, r1: np.ndarray) -> np.ndarray:
         """|c3 - c1|^2 - 4 r^2 (m^2) for r3 = -r1, without cancellation (see :func:`_inner_tangent_squared`)."""
@@ -374,7 +369,7 @@ def _csc_np(words, local, r, scale):
     s1, s3 = _word_signs(words, 0), _word_signs(words, 2)
     same_turn = words[0][0] == words[0][2]
     assert all((w[0] == w[2]) == same_turn for w in words)
-    _, _, _, _, vx, vy = local.centres(s1 * r, s3 * r)
+    vx, vy = local.centre_vector(s1 * r, s3 * r)
     dist = np.hypot(vx, vy)
     if same_turn:
         exists = None
@@ -401,7 +396,7 @@ def _ccc_np(words, local, r, scale):
     words = (words,) if isinstance(words, str) else tuple(words)
     ath, bth = local.ath, local.bth
     s = _word_signs(words, 0)
-    _, _, _, _, vx, vy = local.centres(s * r, s * r)
+    vx, vy = local.centre_vector(s * r, s * r)
     dist = np.hypot(vx, vy)
     exists = (dist > LENGTH_SNAP * scale) & (dist <= 4.0 * r * (1.0 + EXIST_SLACK))
     safe = np.where(exists, dist, 1.0)

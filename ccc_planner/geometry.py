@@ -18,6 +18,8 @@ import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
+import numpy as np
+
 from .errors import InvalidInputError
 
 TWO_PI = 2.0 * math.pi
@@ -57,6 +59,24 @@ def turning_center(pose: Pose, signed_radius: float) -> tuple[float, float]:
         pose.x - signed_radius * math.sin(pose.theta),
         pose.y + signed_radius * math.cos(pose.theta),
     )
+
+
+def normal_gap(alpha, beta):
+    """``n(alpha) - n(beta)`` of the unit left normals ``n(t) = (-sin t, cos t)``, and ``sin h``.
+
+    By half angles, ``(2 sin h cos(alpha + h), 2 sin h sin(alpha + h))`` with ``h`` half the turn
+    from ``alpha`` to ``beta`` (radians, wrapped to [-pi/2, pi/2)): no cancellation when the
+    headings nearly agree, so turning-centre differences keep their relative precision when the
+    circles nearly coincide.  Floats or numpy arrays (radians in, unitless out).
+    """
+    if isinstance(alpha, float) and isinstance(beta, float):  # the same operations in math: ~10x faster on floats
+        h = 0.5 * ((beta - alpha + math.pi) % TWO_PI) - 0.5 * math.pi  # Python's % is numpy's remainder
+        sin_h, m = math.sin(h), alpha + h
+        return 2.0 * sin_h * math.cos(m), 2.0 * sin_h * math.sin(m), sin_h
+    h = 0.5 * np.remainder(beta - alpha + np.pi, TWO_PI) - 0.5 * np.pi
+    sin_h = np.sin(h)
+    m = alpha + h
+    return 2.0 * sin_h * np.cos(m), 2.0 * sin_h * np.sin(m), sin_h
 
 
 def heading_on_circle(center: tuple[float, float], signed_radius: float, point: tuple[float, float]) -> float:
