@@ -82,16 +82,21 @@ def qos_from_offered(profiles: Sequence[Qos]) -> Any:
     No profiles: reliable, volatile, keep-last ``DEFAULT_DEPTH``. Deadline, lifespan and liveliness are
     left at their defaults.
     """
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
     profiles = list(profiles)
     best_effort = any(p.reliability == QosReliability.BEST_EFFORT for p in profiles)
     latched = bool(profiles) and all(p.durability == QosDurability.TRANSIENT_LOCAL for p in profiles)
     depth = max((p.depth for p in profiles if p.history == QosHistory.KEEP_LAST and p.depth > 0), default=DEFAULT_DEPTH)
+    return _keep_last_qos(depth, reliable=not best_effort, latched=latched)
+
+
+def _keep_last_qos(depth: int, reliable: bool, latched: bool) -> Any:
+    """An rclpy keep-last QoSProfile: reliable or best effort, transient_local or volatile."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
     return QoSProfile(
         history=HistoryPolicy.KEEP_LAST,
         depth=depth,
-        reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE,
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
         durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
     )
 
@@ -123,16 +128,11 @@ def qos_to_rosbags(profile: Any) -> Qos:
 
 def recording_qos(profiles: Sequence[Any]) -> Any:
     """Subscription QoS for recording a topic offered with the rclpy QoSProfiles ``profiles``."""
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
     reliable = bool(profiles) and all(p.reliability == ReliabilityPolicy.RELIABLE for p in profiles)
     latched = bool(profiles) and all(p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in profiles)
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST,
-        depth=RECORD_DEPTH,
-        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
-    )
+    return _keep_last_qos(RECORD_DEPTH, reliable=reliable, latched=latched)
 
 
 # --------------------------------------------------------------------------- messages
