@@ -10,14 +10,13 @@ the same paths as planning each query alone.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable, Mapping
 
 import numpy as np
 
 from .errors import CCCPlannerError, InvalidInputError, PlanningFailure, UnreachableLengthError
 from .geometry import Trajectory
-from .reachability import reachable_intervals_and_pieces, snap_length
+from .reachability import intervals_contain, length_intervals, reachable_intervals_and_pieces, snap_length
 from .solver import _as_desired, _validate, plan, problem_scale, solve_queries
 
 BatchResult = Trajectory | CCCPlannerError
@@ -34,16 +33,6 @@ def _parse(request: Mapping) -> tuple:
         raise InvalidInputError("request", dict(request), f"missing {', '.join(missing)}")
     return _validate(request["start"], request["goal"], request["length"], request.get("r_min", 1.0),
                      request.get("objective", "paper"))
-
-
-def _intervals(l_m: float, l1: float, l2: float, has_gap: bool, coincident: bool, r_min: float):
-    if coincident and has_gap:
-        return ((l_m, l_m), (2 * math.pi * r_min, math.inf))
-    return ((l_m, l1), (l2, math.inf)) if has_gap else ((l_m, math.inf),)
-
-
-def _contains(intervals, length: float, tol: float) -> bool:
-    return any(lo - tol <= length <= hi + tol for lo, hi in intervals)
 
 
 def plan_batch(requests: Iterable[Mapping]) -> list[BatchResult]:
@@ -87,10 +76,9 @@ def _plan_paper(indices: list[int], parsed: dict, results: list) -> None:
     keep = []
     targets = lengths.copy()
     for j, i in enumerate(indices):
-        intervals = _intervals(reach.l_m[j], reach.l1[j], reach.l2[j], bool(reach.has_gap[j]),
-                               bool(reach.class_code[j] == 0), r_mins[j])
-        tol = 1e-9 * max(1.0, lengths[j], r_mins[j])
-        if _contains(intervals, lengths[j], tol):
+        intervals = length_intervals(float(reach.l_m[j]), float(reach.l1[j]), float(reach.l2[j]),
+                                     bool(reach.has_gap[j]), bool(reach.class_code[j] == 0), float(r_mins[j]))
+        if intervals_contain(intervals, lengths[j], r_mins[j]):
             keep.append(j)
             targets[j] = snap_length(intervals, lengths[j])
         else:

@@ -83,13 +83,9 @@ class Reachability:
         """True when some lengths above ``l_m`` are unreachable."""
         return len(self.intervals) > 1
 
-    def _eps(self, length: float, tol: float) -> float:
-        return tol * max(1.0, length, self.r_min)
-
     def contains(self, length: float, tol: float = 1e-9) -> bool:
         """Whether ``length`` (metres) is reachable, within ``tol`` relative to ``max(1, length, r_min)``."""
-        eps = self._eps(length, tol)
-        return any(lo - eps <= length <= hi + eps for lo, hi in self.intervals)
+        return intervals_contain(self.intervals, length, self.r_min, tol)
 
     def nearest_below(self, length: float) -> float | None:
         """The largest reachable length <= ``length`` (metres), or ``None``."""
@@ -152,15 +148,32 @@ def _reachability_of(start: Pose, goal: Pose, r_min: float, v: ReachableInterval
     l_m = shortest.length  # = v.l_m[0] up to the last bit (fsum of the pieces)
     cls = CLASS_NAMES[int(v.class_code[0])]
     sets = tuple(name for name, held in zip(SET_NAMES, v.sets[0]) if held)
-    if cls == "coincident":
-        full_loop = TWO_PI * r_min
-        intervals = ((l_m, l_m), (full_loop, math.inf)) if v.has_gap[0] else ((l_m, math.inf),)
-        return Reachability(cls, (), shortest, l_m, l_m, full_loop, intervals, r_min)
-    if cls != "Oc":
+    if cls not in ("coincident", "Oc"):
         return Reachability(cls, sets, shortest, l_m, None, None, ((l_m, math.inf),), r_min)
-    l1, l2 = max(float(v.l1[0]), l_m), float(v.l2[0])
-    intervals = ((l_m, l1), (l2, math.inf)) if v.has_gap[0] and l1 < l2 else ((l_m, math.inf),)
-    return Reachability("Oc", (), shortest, l_m, l1, l2, intervals, r_min)
+    intervals = length_intervals(l_m, float(v.l1[0]), float(v.l2[0]), bool(v.has_gap[0]), cls == "coincident", r_min)
+    if cls == "coincident":
+        return Reachability(cls, (), shortest, l_m, l_m, TWO_PI * r_min, intervals, r_min)
+    return Reachability("Oc", (), shortest, l_m, max(float(v.l1[0]), l_m), float(v.l2[0]), intervals, r_min)
+
+
+def length_intervals(l_m: float, l1: float, l2: float, has_gap: bool, coincident: bool, r_min: float
+                     ) -> tuple[tuple[float, float], ...]:
+    """The reachable set (metres) as sorted closed intervals, from one pair of :class:`ReachableIntervals`:
+    ``[l_m, inf)`` without a gap, ``{l_m} u [2 pi r_min, inf)`` for coincident poses, else
+    ``[l_m, l1] u [l2, inf)`` (``l1`` at least ``l_m``; no gap if that closes it)."""
+    if not has_gap:
+        return ((l_m, math.inf),)
+    if coincident:
+        return ((l_m, l_m), (TWO_PI * r_min, math.inf))
+    l1 = max(l1, l_m)
+    return ((l_m, l1), (l2, math.inf)) if l1 < l2 else ((l_m, math.inf),)
+
+
+def intervals_contain(intervals: tuple[tuple[float, float], ...], length: float, r_min: float,
+                      tol: float = 1e-9) -> bool:
+    """Whether ``length`` (metres) lies in ``intervals``, within ``tol`` relative to ``max(1, length, r_min)``."""
+    eps = tol * max(1.0, length, r_min)
+    return any(lo - eps <= length <= hi + eps for lo, hi in intervals)
 
 
 def snap_length(intervals: tuple[tuple[float, float], ...], length: float) -> float:
