@@ -113,6 +113,10 @@ class FamilyGeometry:
     c_bar: np.ndarray
     psi: np.ndarray
     exists: np.ndarray
+    cos_alpha: np.ndarray
+    sin_alpha: np.ndarray
+    cos_beta: np.ndarray
+    sin_beta: np.ndarray
 
     def take(self, index: np.ndarray) -> FamilyGeometry:
         """The families at ``index`` (fancy indexing on every field)."""
@@ -132,15 +136,16 @@ def family_geometry(start: np.ndarray, goal: np.ndarray, r1: np.ndarray, r3: np.
     r1, r3 = np.asarray(r1, dtype=float), np.asarray(r3, dtype=float)
     if not (r1.shape == r3.shape == ax.shape == bx.shape):  # the common case needs no broadcasting
         ax, ay, alpha, bx, by, beta, r1, r3 = np.broadcast_arrays(ax, ay, alpha, bx, by, beta, r1, r3)
-    o1x = ax - r1 * np.sin(alpha)
-    o1y = ay + r1 * np.cos(alpha)
-    o3x = bx - r3 * np.sin(beta)
-    o3y = by + r3 * np.cos(beta)
+    cos_alpha, sin_alpha, cos_beta, sin_beta = np.cos(alpha), np.sin(alpha), np.cos(beta), np.sin(beta)
+    o1x = ax - r1 * sin_alpha
+    o1y = ay + r1 * cos_alpha
+    o3x = bx - r3 * sin_beta
+    o3y = by + r3 * cos_beta
     # o3 - o1 = (B - A) + r1 (n(beta) - n(alpha)) + (r3 - r1) n(beta), the normals' difference by
     # half angles: full relative precision when the terminal circles nearly coincide (A ~ B)
     gap_x, gap_y, _ = normal_gap(alpha, beta)
-    dx = (bx - ax) - r1 * gap_x - (r3 - r1) * np.sin(beta)
-    dy = (by - ay) - r1 * gap_y + (r3 - r1) * np.cos(beta)
+    dx = (bx - ax) - r1 * gap_x - (r3 - r1) * sin_beta
+    dy = (by - ay) - r1 * gap_y + (r3 - r1) * cos_beta
     dist = np.hypot(dx, dy)
     a_bar = 0.5 * np.abs(r3 - r1)
     c_bar = 0.5 * dist
@@ -154,17 +159,25 @@ def family_geometry(start: np.ndarray, goal: np.ndarray, r1: np.ndarray, r3: np.
     nx, ny = np.where(dist > 0, dx / safe, 1.0), np.where(dist > 0, dy / safe, 0.0)
     psi = np.where(r1 != r3, -np.sign(r1 - r3), -np.sign(r1))
     return FamilyGeometry(ax, ay, alpha, bx, by, beta, r1, r3, o1x, o1y, o3x, o3y, nx, ny,
-                          a_bar, b_bar, c_bar, psi, exists)
+                          a_bar, b_bar, c_bar, psi, exists, cos_alpha, sin_alpha, cos_beta, sin_beta)
 
 
-def _unsigned(angle: np.ndarray) -> np.ndarray:
-    """Reduce radians to [0, 2pi), snapping round-off near 0 or 2pi to 0."""
-    a = np.mod(angle, TWO_PI)
-    snap = (a < ANGLE_SNAP) | (a > TWO_PI - ANGLE_SNAP)
-    if np.ndim(a) == 0:
-        return np.where(snap, 0.0, a)
-    a[snap] = 0.0
-    return a
+def _unsigned_from_half_turn(angle: np.ndarray) -> np.ndarray:
+    """Reduce radians in [-2pi, 2pi] to [0, 2pi), snapping round-off near 0 or 2pi to 0 (one addition: no
+    costly ``mod``; the inputs are half-turn angles from ``arctan2`` or twice one)."""
+    a = angle + TWO_PI * (angle < 0.0)
+    return np.where((a < ANGLE_SNAP) | (a > TWO_PI - ANGLE_SNAP), 0.0, a)
+
+
+def _terminal_arc_angles(g: FamilyGeometry, w1x, w1y, w3x, w3y) -> tuple[np.ndarray, np.ndarray]:
+    """Unsigned angles (radians) of the first and last arcs from the unit normals w1 (at c1) and w3 (at c2).
+
+    theta1 - alpha is the angle of w1 turned by -alpha (and theta2 - beta that of w3 turned by -beta), in
+    [-pi, pi]: no reduction of an arbitrary heading (alpha = 2 pi n) is needed.
+    """
+    rel1 = np.arctan2(-(w1x * g.cos_alpha + w1y * g.sin_alpha), w1y * g.cos_alpha - w1x * g.sin_alpha)
+    rel3 = np.arctan2(-(w3x * g.cos_beta + w3y * g.sin_beta), w3y * g.cos_beta - w3x * g.sin_beta)
+    return _unsigned_from_half_turn(np.sign(g.r1) * rel1), _unsigned_from_half_turn(-np.sign(g.r3) * rel3)
 
 
 def _asin_over_x(x: np.ndarray, asin_x: np.ndarray | None = None) -> np.ndarray:
@@ -223,12 +236,21 @@ def validity_and_loops(g: FamilyGeometry, k: np.ndarray) -> tuple[np.ndarray, np
         den1, den3 = cb + ab * ck, cb - ab * ck
         n1x, n1y = psi * (ab + cb * ck) / den1, psi * bb * sk / den1
         n3x, n3y = psi * (ab - cb * ck) / den3, psi * bb * sk / den3
-        theta1 = np.arctan2(-(g.nx * n1x - g.ny * n1y), g.ny * n1x + g.nx * n1y)
-        theta2 = np.arctan2(-(g.nx * n3x - g.ny * n3y), g.ny * n3x + g.nx * n3y)
-        kappa2 = np.abs(ck / (g.r1 * ck + psi * den1))
-        phi1 = _unsigned(np.sign(g.r1) * (theta1 - g.alpha))
-        phi3 = _unsigned(np.sign(g.r3) * (g.beta - theta2))
-    return np.where(g.exists, kappa2, np.inf), phi1 > math.pi, phi3 > math.pi
+        w1x, w1y = g.nx * n1x - g.ny * n1y, g.ny * n1x + g.nx * n1y
+        w3x, w3y = g.nx * n3x - g.ny * n3y, g.ny * n3x + g.nx * n3y
+        phi1, phi3 = _terminal_arc_angles(g, w1x, w1y, w3x, w3y)
+        return _abs_middle_curvature(g, ck), phi1 > math.pi, phi3 > math.pi
+
+
+def middle_curvature(g: FamilyGeometry, k: np.ndarray) -> np.ndarray:
+    """|kappa2| (1/m) at ``k`` (``inf`` where the family does not exist): the cheapest part of
+    :func:`evaluate`, to tell where |r2| >= r_min."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return _abs_middle_curvature(g, np.cos(k))
+
+
+def _abs_middle_curvature(g: FamilyGeometry, ck: np.ndarray) -> np.ndarray:
+    return np.where(g.exists, np.abs(ck / (g.r1 * ck + g.psi * (g.c_bar + g.a_bar * ck))), np.inf)
 
 
 #: The straight-line limits k = +-pi/2 (3pi/2 is -pi/2 once round).
@@ -272,6 +294,28 @@ def _cos_sin(k: np.ndarray, offset: np.ndarray | None) -> tuple[np.ndarray, np.n
 
 def _evaluate(g: FamilyGeometry, k, loop1, loop3, offset) -> FamilyMember:
     ck, sk, k = _cos_sin(k, offset)
+    w1x, w1y, w3x, w3y, kappa2, phi1, phi2, phi3, len1, len2, len3, length = _arcs(g, ck, sk, loop1, loop3)
+    c1x, c1y = g.o1x - g.r1 * w1x, g.o1y - g.r1 * w1y
+    c2x, c2y = g.o3x - g.r3 * w3x, g.o3y - g.r3 * w3y
+    theta1 = np.arctan2(-w1x, w1y)
+    theta2 = np.arctan2(-w3x, w3y)
+    return FamilyMember(k, c1x, c1y, c2x, c2y, theta1, theta2, kappa2, phi1, phi2, phi3, len1, len2, len3, length)
+
+
+def member_lengths(g: FamilyGeometry, k: np.ndarray, loop1: np.ndarray | bool = False,
+                   loop3: np.ndarray | bool = False, offset: np.ndarray | None = None
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Length (metres) and first/last arc angles (radians) of the members at ``k``: the very values of
+    :func:`evaluate` (same arguments), without the changeover points and headings a search does not need."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ck, sk, _ = _cos_sin(k, offset)
+        parts = _arcs(g, ck, sk, loop1, loop3)
+    return parts[11], parts[5], parts[7]
+
+
+def _arcs(g: FamilyGeometry, ck, sk, loop1, loop3) -> tuple:
+    """Unit normals w1, w3 at c1, c2; middle curvature; arc angles and lengths; total length (inf where
+    the family does not exist or the straight runs backwards)."""
     ab, bb, cb, psi = g.a_bar, g.b_bar, g.c_bar, g.psi
     den1 = cb + ab * ck
     den3 = cb - ab * ck
@@ -280,35 +324,31 @@ def _evaluate(g: FamilyGeometry, k, loop1, loop3, offset) -> FamilyMember:
     n3x, n3y = psi * (ab - cb * ck) / den3, pbs / den3
     w1x, w1y = g.nx * n1x - g.ny * n1y, g.ny * n1x + g.nx * n1y
     w3x, w3y = g.nx * n3x - g.ny * n3y, g.ny * n3x + g.nx * n3y
-    c1x, c1y = g.o1x - g.r1 * w1x, g.o1y - g.r1 * w1y
-    c2x, c2y = g.o3x - g.r3 * w3x, g.o3y - g.r3 * w3y
-    theta1 = np.arctan2(-w1x, w1y)
-    theta2 = np.arctan2(-w3x, w3y)
     kappa2 = ck / (g.r1 * ck + psi * den1)
-    phi1 = _unsigned(np.sign(g.r1) * (theta1 - g.alpha))
-    phi3 = _unsigned(np.sign(g.r3) * (g.beta - theta2))
+    phi1, phi3 = _terminal_arc_angles(g, w1x, w1y, w3x, w3y)
     if loop1 is not False:
         phi1 = np.where(np.asarray(loop1) & (phi1 == 0.0), TWO_PI, phi1)
     if loop3 is not False:
         phi3 = np.where(np.asarray(loop3) & (phi3 == 0.0), TWO_PI, phi3)
     # chord c2 - c1 = (o3 - o1) - r3 w3 + r1 w1, in the frame of n where o3 - o1 = (2 c_bar, 0): no
     # cancellation of absolute coordinates, so a chord of 1e-8 m keeps its direction (A ~ B)
-    chl_x = 2.0 * cb + psi * (g.r1 * (ab + cb * ck) / den1 - g.r3 * (ab - cb * ck) / den3)
-    chl_y = pbs * (g.r1 / den1 - g.r3 / den3)
+    chl_x = 2.0 * cb + (g.r1 * n1x - g.r3 * n3x)
+    chl_y = g.r1 * n1y - g.r3 * n3y
     chx, chy = g.nx * chl_x - g.ny * chl_y, g.ny * chl_x + g.nx * chl_y
     touch = 1e-12 * (1.0 + np.abs(g.r1) + np.abs(g.r3) + g.c_bar)
-    phi2, len2 = _middle_arc(chx, chy, theta1, kappa2, touch)
+    phi2, len2 = _middle_arc(chx, chy, w1y, -w1x, kappa2, touch)
     len1 = np.abs(g.r1) * phi1
     len3 = np.abs(g.r3) * phi3
     length = len1 + len2 + len3
     length = np.where(g.exists & np.isfinite(length), length, np.inf)
-    return FamilyMember(k, c1x, c1y, c2x, c2y, theta1, theta2, kappa2, phi1, phi2, phi3, len1, len2, len3, length)
+    return w1x, w1y, w3x, w3y, kappa2, phi1, phi2, phi3, len1, len2, len3, length
 
 
-def _middle_arc(chx, chy, theta1, kappa2, touch):
+def _middle_arc(chx, chy, tx, ty, kappa2, touch):
     """Unsigned angle and length (metres) of the middle arc from c1 to c2.
 
-    ``chx``, ``chy``: the chord c2 - c1 (metres).  The chord makes the half
+    ``chx``, ``chy``: the chord c2 - c1 (metres); ``tx``, ``ty``: the unit
+    tangent at c1 (the normal w1 turned by -pi/2).  The chord makes the half
     turn angle with the heading at c1.  Short arcs use ``chord * asin(x) / x``
     (exact as kappa -> 0); long ones angle/|kappa|.
     A straight (kappa = 0) running backwards has infinite length.  A chord
@@ -316,12 +356,11 @@ def _middle_arc(chx, chy, theta1, kappa2, touch):
     no middle arc.
     """
     chord = np.hypot(chx, chy)
-    tx, ty = np.cos(theta1), np.sin(theta1)
     dot = tx * chx + ty * chy
     cross = tx * chy - ty * chx
     sgn = np.where(kappa2 >= 0.0, 1.0, -1.0)
     half = np.arctan2(sgn * cross, dot)
-    phi2 = _unsigned(2.0 * half)
+    phi2 = _unsigned_from_half_turn(2.0 * half)
     abs_kappa = np.abs(kappa2)
     x = 0.5 * chord * abs_kappa
     forward = dot >= 0.0

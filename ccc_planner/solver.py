@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections import namedtuple
 from collections.abc import Sequence
 from typing import NamedTuple
 
@@ -40,7 +41,9 @@ from .ccc import (
     evaluate,
     family_geometry,
     jump_parameters,
+    member_lengths,
     member_trajectory,
+    middle_curvature,
     nearest_pole,
     validity_and_loops,
 )
@@ -52,7 +55,12 @@ from .reachability import Reachability, _reachable_lengths, snap_length
 OBJECTIVES = ("paper", "smoothest")
 #: Terminal-radius signs (r1, r3) of the four families of the paper's strategies.
 SIGN_PAIRS = ((1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0))
-GRID_POINTS = 48
+#: Uniform cut points of the first search.  The other cut points (k_a, k_b, |r2| = r_min, the straight
+#: limits) already split l(k) into pieces without hidden root pairs in practice: over 3 000 random cases 8,
+#: 16, 24, 32 and 48 points find the same best member (bench/fuzz checks the rest); a query the first
+#: search cannot serve is searched again on ``FINE_GRID_POINTS`` with points towards the straight limits.
+GRID_POINTS = 16
+FINE_GRID_POINTS = 768
 #: Relative length tolerance of the returned paths (the tests ask for 1e-9).
 LENGTH_TOL = 1e-10
 
@@ -121,7 +129,7 @@ def _approach_pole(g: FamilyGeometry, pole, off_lo, off_hi, loop1, loop3, target
     for exponent in range(1, 40):
         d = width * 10.0 ** (-exponent)
         off = np.where(pole_at_hi, off_hi - d, off_lo + d)
-        f = evaluate(g, pole, loop1, loop3, off).length - target
+        f = member_lengths(g, pole, loop1, loop3, off)[0] - target
         take = np.isnan(f_best) & np.isfinite(f) & (f > 0)
         best = np.where(take, off, best)
         f_best = np.where(take, f, f_best)
@@ -131,46 +139,69 @@ def _approach_pole(g: FamilyGeometry, pole, off_lo, off_hi, loop1, loop3, target
 
 
 def _illinois(g: FamilyGeometry, pole, a, b, fa, fb, loop1, loop3, target, ftol) -> tuple[np.ndarray, FamilyMember]:
-    """Vectorised Illinois (regula falsi) with periodic bisection on offsets from ``pole``.
+    """Vectorised regula falsi with the Anderson-Bjoerck weighting on offsets from ``pole``, bisecting
+    when a secant step leaves the bracket and every 8th step.
 
     Returns the offsets and the members evaluated there (the last evaluation is at the returned offsets)."""
-    side = np.zeros(a.shape)
     c = 0.5 * (a + b)
     done = np.zeros(a.shape, dtype=bool)
     for it in range(200):
         denom = fb - fa
         with np.errstate(over="ignore", invalid="ignore"):  # a non-finite secant step is replaced by bisection
             rf = np.where(denom != 0, (a * fb - b * fa) / np.where(denom != 0, denom, 1.0), 0.5 * (a + b))
-        bad = ~((rf > np.minimum(a, b)) & (rf < np.maximum(a, b))) | (it % 5 == 4)
+        bad = ~((rf > np.minimum(a, b)) & (rf < np.maximum(a, b))) | (it % 8 == 7)
         c = np.where(done, c, np.where(bad, 0.5 * (a + b), rf))
         m = evaluate(g, pole, loop1, loop3, c)
         fc = m.length - target
         done = done | (np.abs(fc) <= ftol) | (np.abs(b - a) <= np.maximum(4e-16 * np.abs(c), 1e-300))
-        same_b = np.sign(fc) == np.sign(fb)
-        upd_b = ~done & same_b
-        upd_a = ~done & ~same_b
-        fa = np.where(upd_b & (side == -1), 0.5 * fa, fa)
-        fb = np.where(upd_a & (side == 1), 0.5 * fb, fb)
-        b, fb = np.where(upd_b, c, b), np.where(upd_b, fc, fb)
-        a, fa = np.where(upd_a, c, a), np.where(upd_a, fc, fa)
-        side = np.where(upd_b, -1, np.where(upd_a, 1, side))
         if done.all():
             break
+        # the root lies between b and c: a <- b; else it stays in [a, c]: weight fa down (Anderson-Bjoerck)
+        cross = np.sign(fc) != np.sign(fb)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            weight = 1.0 - fc / fb
+        weight = np.where(weight > 0.0, weight, 0.5)
+        live = ~done
+        a, fa = np.where(live & cross, b, a), np.where(live, np.where(cross, fb, fa * weight), fa)
+        b, fb = np.where(live, c, b), np.where(live, fc, fb)
     return c, m
 
 
-def _end_lengths(m: FamilyMember, g: FamilyGeometry, loop1: np.ndarray, loop3: np.ndarray) -> np.ndarray:
-    """Lengths at interval ends with the interval's loop flags (one-sided limits at k_a, k_b)."""
-    extra1 = np.where(loop1 & (m.phi1 == 0.0), TWO_PI * np.abs(g.r1), 0.0)
-    extra3 = np.where(loop3 & (m.phi3 == 0.0), TWO_PI * np.abs(g.r3), 0.0)
-    return m.length + extra1 + extra3
+def _end_lengths(length, phi1, phi3, g: FamilyGeometry, loop1: np.ndarray, loop3: np.ndarray) -> np.ndarray:
+    """Lengths (metres) at interval ends with the interval's loop flags (one-sided limits at k_a, k_b)."""
+    extra1 = np.where(loop1 & (phi1 == 0.0), TWO_PI * np.abs(g.r1), 0.0)
+    extra3 = np.where(loop3 & (phi3 == 0.0), TWO_PI * np.abs(g.r3), 0.0)
+    return length + extra1 + extra3
+
+
+#: An end arc angle this close to 0 or 2 pi (radians) may snap to 0 inside its interval: its loop flag counts.
+LOOP_MARGIN = 1e-6
+
+
+def _loop_flags(g: FamilyGeometry, mid: np.ndarray, phi1: np.ndarray, phi3: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Per interval (F, P - 1): is the first/last arc a near-full loop (angle > pi at the midpoint)?
+
+    The flags only matter where an angle is 0: at the jump k_a / k_b, which is a cut point, so at an
+    interval end.  ``phi1``, ``phi3`` are the angles at the (F, P) cut points; midpoints are evaluated
+    only in the intervals with an end angle within ``LOOP_MARGIN`` of 0 or 2 pi.
+    """
+    def near_zero(phi):
+        edge = (phi < LOOP_MARGIN) | (phi > TWO_PI - LOOP_MARGIN)
+        return edge[:, :-1] | edge[:, 1:]
+
+    loop1, loop3 = np.zeros(mid.shape, dtype=bool), np.zeros(mid.shape, dtype=bool)
+    idx = np.nonzero(near_zero(phi1) | near_zero(phi3))
+    if idx[0].size:
+        _, loop1[idx], loop3[idx] = validity_and_loops(_take2(g, idx), mid[idx])
+    return loop1, loop3
 
 
 def _subdivide(g: FamilyGeometry, pole, lo, hi, f_lo, f_hi, loop1, loop3, target, parts: int = 8):
     """Split brackets (offsets from ``pole``) into ``parts``; keep every sub-bracket with a sign change."""
     t = np.linspace(0.0, 1.0, parts + 1)[1:-1]
     off = lo[:, None] + (hi - lo)[:, None] * t
-    f = evaluate(_expand(g), pole[:, None], loop1[:, None], loop3[:, None], off).length - target[:, None]
+    f = member_lengths(_expand(g), pole[:, None], loop1[:, None], loop3[:, None], off)[0] - target[:, None]
     offs = np.concatenate([lo[:, None], off, hi[:, None]], axis=1)
     fs = np.concatenate([f_lo[:, None], f, f_hi[:, None]], axis=1)
     change = np.isfinite(fs[:, :-1]) & np.isfinite(fs[:, 1:]) & (np.sign(fs[:, :-1]) * np.sign(fs[:, 1:]) < 0)
@@ -211,13 +242,14 @@ def _solve_families(g: FamilyGeometry, target: np.ndarray, r_min: np.ndarray, ft
     lo, hi = pts[:, :-1], pts[:, 1:]
     gg = _expand(g)
     tgt, rm, tol = target[:, None], r_min[:, None], ftol[:, None]
-    abs_kappa, loop1, loop3 = validity_and_loops(gg, 0.5 * (lo + hi))
-    ok = (hi - lo > 0) & (abs_kappa * rm <= 1.0 + 1e-12)
-    pole = nearest_pole(0.5 * (lo + hi))
+    mid = 0.5 * (lo + hi)
+    ok = (hi - lo > 0) & (middle_curvature(gg, mid) * rm <= 1.0 + 1e-12)
+    pole = nearest_pole(mid)
     off_lo, off_hi = lo - pole, hi - pole  # exactly 0 at a straight-line limit
-    m_pts = evaluate(gg, pts)
-    f_lo = _end_lengths(_slice_member(m_pts, slice(None, -1)), gg, loop1, loop3) - tgt
-    f_hi = _end_lengths(_slice_member(m_pts, slice(1, None)), gg, loop1, loop3) - tgt
+    length, phi1, phi3 = member_lengths(gg, pts)
+    loop1, loop3 = _loop_flags(gg, mid, phi1, phi3)
+    f_lo = _end_lengths(length[:, :-1], phi1[:, :-1], phi3[:, :-1], gg, loop1, loop3) - tgt
+    f_hi = _end_lengths(length[:, 1:], phi1[:, 1:], phi3[:, 1:], gg, loop1, loop3) - tgt
     fam = np.broadcast_to(np.arange(g.r1.shape[0])[:, None], lo.shape)
     found = [_keep_good(gg, rm, tol, tgt, ok & (np.abs(f) <= tol), fam, pole, off, loop1, loop3)
              for off, f in ((off_lo, f_lo), (off_hi, f_hi))]  # (Solutions, FamilyMember) pairs
@@ -317,7 +349,7 @@ def _family_paths(start: Pose, goal: Pose, length: float, r_min: float, r1: Sequ
     """Valid paths of length ``length`` in the families (r1[i], r3[i]); grids above the default add near-pole cuts."""
     g = _families(start, goal, r1, r3)
     ftol = LENGTH_TOL * problem_scale(start, goal, length, r_min)
-    found, m = _solve_families(g, length, r_min, ftol, grid, near_poles=grid > GRID_POINTS)
+    found, m = _solve_families(g, length, r_min, ftol, grid, near_poles=grid >= FINE_GRID_POINTS)
     sub = g.take(found.family)
     return _member_trajectories(sub, m, np.arange(found.family.size), [r_min] * found.family.size,
                                 [length] * found.family.size)
@@ -329,8 +361,14 @@ def _member_trajectories(g: FamilyGeometry, m: FamilyMember, index: np.ndarray, 
     out as Python floats once for all of them (the same values as indexing one member at a time)."""
     gcols = [getattr(g, f)[index].tolist() for f in FamilyGeometry.__dataclass_fields__]
     mcols = [getattr(m, f)[index].tolist() for f in FamilyMember.__dataclass_fields__]
-    return [member_trajectory(FamilyGeometry(*(c[j] for c in gcols)), FamilyMember(*(c[j] for c in mcols)),
-                              float(r_mins[j]), float(lengths[j])) for j in range(len(index))]
+    return [member_trajectory(_GeometryRow(*grow), _MemberRow(*mrow), float(r), float(length))
+            for grow, mrow, r, length in zip(zip(*gcols), zip(*mcols), r_mins, lengths)]
+
+
+#: One family / one member as plain floats, read the way :func:`member_trajectory` reads the dataclasses
+#: (a named tuple is built several times faster than a frozen dataclass of ~20 fields).
+_GeometryRow = namedtuple("_GeometryRow", list(FamilyGeometry.__dataclass_fields__))
+_MemberRow = namedtuple("_MemberRow", list(FamilyMember.__dataclass_fields__))
 
 
 def _dubins_paths(start: Pose, goal: Pose, length: float, r_min: float,
@@ -469,7 +507,7 @@ def _best_family_members(starts, goals, lengths, r_mins, grid: int) -> dict[int,
     g = _terminal_families(starts, goals, r_mins)
     scale = np.maximum.reduce([np.ones(n), np.hypot(*(goals[:, :2] - starts[:, :2]).T), lengths, r_mins])
     found, m = _solve_families(g, np.repeat(lengths, 4), np.repeat(r_mins, 4), np.repeat(LENGTH_TOL * scale, 4),
-                               grid, near_poles=grid > GRID_POINTS)
+                               grid, near_poles=grid >= FINE_GRID_POINTS)
     if found.family.size == 0:
         return {}
     fam = found.family
@@ -522,7 +560,7 @@ def solve_queries(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_
             out[i] = min(_coincident_paths(Pose(*starts[i]), float(lengths[i]), float(r_mins[i])), key=_paper_key)
     todo = regular
     dubins_match = _dubins_length_match(starts, goals, lengths, r_mins, pieces)
-    for grid in (GRID_POINTS, 16 * GRID_POINTS):
+    for grid in (GRID_POINTS, FINE_GRID_POINTS):
         if todo.size == 0:
             break
         best = _best_family_members(starts[todo], goals[todo], lengths[todo], r_mins[todo], grid)
@@ -558,7 +596,7 @@ def _paper_candidates(start: Pose, goal: Pose, length: float, r_min: float) -> l
     r3 = [s3 * r_min for _, s3 in SIGN_PAIRS]
     paths = _dubins_paths(start, goal, length, r_min) + _family_paths(start, goal, length, r_min, r1, r3)
     if not paths:
-        paths = _family_paths(start, goal, length, r_min, r1, r3, grid=16 * GRID_POINTS)
+        paths = _family_paths(start, goal, length, r_min, r1, r3, grid=FINE_GRID_POINTS)
     if not paths:
         paths = _varied_radius_paths(start, goal, length, r_min) or _nearly_coincident_paths(start, goal, length, r_min)
     return _dedupe(paths)
