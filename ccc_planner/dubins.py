@@ -301,14 +301,14 @@ def _validated_arrays(starts: object, goals: object, r_min: object) -> tuple[np.
         arr = np.asarray(value, dtype=float)
         if arr.ndim != 2 or arr.shape[1] != 3:
             raise InvalidInputError(name, value, f"must have shape (N, 3), got {arr.shape}")
-        bad = np.flatnonzero(~np.isfinite(arr).all(axis=1))
-        if bad.size:
+        bad = np.flatnonzero(~np.isfinite(arr).all(axis=1)) if not np.isfinite(arr).all() else ()
+        if len(bad):
             raise InvalidInputError(f"{name}[{bad[0]}]", arr[bad[0]].tolist(), "every coordinate must be finite")
         arrays.append(arr)
     p, q = arrays
     if p.shape != q.shape:
         raise InvalidInputError("goals", goals, f"shape {q.shape} differs from starts' {p.shape}")
-    radii = np.broadcast_to(np.asarray(r_min, dtype=float), (p.shape[0],)) if np.ndim(r_min) == 0 else None
+    radii = np.full(p.shape[0], float(r_min)) if np.ndim(r_min) == 0 else None
     if radii is None:
         radii = np.asarray(r_min, dtype=float)
         if radii.shape != (p.shape[0],):
@@ -384,9 +384,10 @@ def _csc_np(words, local, r, scale):
     eta = _unsigned_angle_np(s1 * (phi - ath)) * r
     zeta = _unsigned_angle_np(s3 * (bth - phi)) * r
     shape = (len(words), r.shape[-1])
-    out = np.stack(np.broadcast_arrays(eta, straight, zeta), axis=-2).reshape(len(words), 3, -1)
+    out = np.empty((len(words), 3, r.shape[-1]))
+    out[:, 0], out[:, 1], out[:, 2] = eta, straight, zeta  # broadcast on assignment
     if exists is not None:
-        out[np.broadcast_to(~exists.reshape(shape)[:, None, :], out.shape)] = np.nan
+        np.copyto(out, np.nan, where=~exists.reshape(shape)[:, None, :])
     return out
 
 
@@ -410,13 +411,14 @@ def _ccc_np(words, local, r, scale):
     eta = _unsigned_angle_np(s * (th1 - ath)) * r
     mu = _unsigned_angle_np(-s * (th3 - th1)) * r
     zeta = _unsigned_angle_np(s * (bth - th3)) * r
-    sols = np.stack(np.broadcast_arrays(eta, mu, zeta), axis=-2).reshape(2, len(words), 3, -1)
+    sols = np.empty((2, len(words), 3, r.shape[-1]))
+    sols[:, :, 0], sols[:, :, 1], sols[:, :, 2] = eta, mu, zeta  # broadcast on assignment
     first, second = sols[0], sols[1]
     swap = (second[:, 0] + second[:, 1] + second[:, 2] < first[:, 0] + first[:, 1] + first[:, 2])[:, None, :]
     short = np.where(swap, second, first)
     long = np.where(swap, first, second)
     out = np.stack([short, long], axis=1)  # (W, 2, 3, N)
-    out[np.broadcast_to(~exists.reshape(len(words), 1, 1, -1), out.shape)] = np.nan
+    np.copyto(out, np.nan, where=~exists.reshape(len(words), 1, 1, -1))
     return out
 
 

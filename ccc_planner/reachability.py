@@ -245,7 +245,7 @@ def _compressed_np(pieces: np.ndarray, eps: np.ndarray) -> tuple[np.ndarray, np.
 
     ``pieces`` is (8, 3, N) (``nan`` where a word does not exist: no piece is present then).
     """
-    vals = np.nan_to_num(pieces, nan=-1.0)
+    vals = np.where(np.isnan(pieces), -1.0, pieces)
     present = vals > eps
     order = np.argsort(~present, axis=1, kind="stable")  # present pieces first, in their order
     codes = np.take_along_axis(np.where(present, _CANDIDATE_CODES[:, :, None], 0.0), order, axis=1)
@@ -294,7 +294,7 @@ def reachable_intervals_and_pieces(starts: object, goals: object, r_min: object 
     coincident = _nearly_coincident_np(p, q, r)
     in_o = sets.any(axis=1)
     in_oc = csc & ~in_o & ~coincident
-    class_code = np.select([coincident, ~csc, in_o], [0, 1, 2], default=3)
+    class_code = np.where(coincident, 0, np.where(~csc, 1, np.where(in_o, 2, 3)))
 
     short_rows = [CANDIDATE_NAMES.index("LRL_short"), CANDIDATE_NAMES.index("RLR_short")]
     long_rows = [CANDIDATE_NAMES.index("LRL_long"), CANDIDATE_NAMES.index("RLR_long")]
@@ -353,9 +353,9 @@ def _two_arc_as_csc(best: np.ndarray, index: np.ndarray, r: np.ndarray, eps: np.
     """
     first_empty, last_empty = best[:, 0] <= eps, best[:, 2] <= eps
     two_arc = (index >= 4) & (best[:, 1] < math.pi * r * (1 - ARTEFACT_TOL)) & (first_empty | last_empty)
-    zero = np.zeros_like(best[:, 0])
-    shifted = np.where(first_empty[:, None], np.stack([best[:, 1], zero, best[:, 2]], axis=1),
-                       np.stack([best[:, 0], zero, best[:, 1]], axis=1))
+    shifted = np.zeros_like(best)  # (e, m, 0) -> (e, 0, m);  (0, m, z) -> (m, 0, z)
+    shifted[:, 0] = np.where(first_empty, best[:, 1], best[:, 0])
+    shifted[:, 2] = np.where(first_empty, best[:, 2], best[:, 1])
     return np.where(two_arc[:, None], shifted, best), two_arc
 
 

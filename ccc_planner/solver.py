@@ -59,7 +59,7 @@ SIGN_PAIRS = ((1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0))
 #: limits) already split l(k) into pieces without hidden root pairs in practice: over 3 000 random cases 8,
 #: 16, 24, 32 and 48 points find the same best member (bench/fuzz checks the rest); a query the first
 #: search cannot serve is searched again on ``FINE_GRID_POINTS`` with points towards the straight limits.
-GRID_POINTS = 16
+GRID_POINTS = 8
 FINE_GRID_POINTS = 768
 #: Relative length tolerance of the returned paths (the tests ask for 1e-9).
 LENGTH_TOL = 1e-10
@@ -197,7 +197,7 @@ def _loop_flags(g: FamilyGeometry, mid: np.ndarray, phi1: np.ndarray, phi3: np.n
     return loop1, loop3
 
 
-def _subdivide(g: FamilyGeometry, pole, lo, hi, f_lo, f_hi, loop1, loop3, target, parts: int = 8):
+def _subdivide(g: FamilyGeometry, pole, lo, hi, f_lo, f_hi, loop1, loop3, target, parts: int = 16):
     """Split brackets (offsets from ``pole``) into ``parts``; keep every sub-bracket with a sign change."""
     t = np.linspace(0.0, 1.0, parts + 1)[1:-1]
     off = lo[:, None] + (hi - lo)[:, None] * t
