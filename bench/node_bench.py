@@ -5,7 +5,8 @@ The node runs as its own process (``ccc_planner_node``, unique namespace, ``/dia
 this process publishes ``start_pose``/``goal_pose`` once and then ``desired_length`` requests, and listens on
 ``path`` (and ``trajectory`` to tell which request an answer belongs to).
 
-* latency: ``desired_length`` publish -> ``path`` received, one request at a time (ms);
+* latency: ``desired_length`` publish -> ``path`` received, one request at a time (ms); also the arrival of
+  the serialized ``path`` (a raw subscription: the same message before this process deserializes it);
 * throughput: requests published at 50, 200, 1000 /s for a few seconds; *answered* = distinct requests whose
   plan arrived on ``trajectory``, *superseded* = the rest (the node keeps only the newest input, depth 10; the
   latched outputs have depth 1, so a plan overtaken before delivery also counts as superseded here);
@@ -102,10 +103,10 @@ class NodeProcess:
 class _Stamped:
     """Subscription that records ``(perf_counter at receipt, message)``."""
 
-    def __init__(self, node: Any, msg_type: type, topic: str, qos: Any) -> None:
+    def __init__(self, node: Any, msg_type: type, topic: str, qos: Any, raw: bool = False) -> None:
         self.items: list[tuple[float, Any]] = []
         self._lock = threading.Lock()
-        self.sub = node.create_subscription(msg_type, topic, self._cb, qos)
+        self.sub = node.create_subscription(msg_type, topic, self._cb, qos, raw=raw)
 
     def _cb(self, msg: Any) -> None:
         t = time.perf_counter()
@@ -149,6 +150,9 @@ def run(quick: bool = False, n_requests: int | None = None) -> dict[str, Any]:
             # deep subscriber queues: the benchmark must not drop answers on its own side
             deep = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                               durability=DurabilityPolicy.VOLATILE)
+            # the serialized path too (raw): its arrival is the node's latency without this process's own
+            # Python deserialization of ~250 PoseStamped (a C++ subscriber such as a controller pays ~nothing)
+            raw_paths = _Stamped(env.probe, Path, f"{ns}/path", deep, raw=True)
             paths = _Stamped(env.probe, Path, f"{ns}/path", deep)
             trajs = _Stamped(env.probe, CCCTrajectory, f"{ns}/trajectory", deep)
             up = wait_for(lambda: paths.sub.get_publisher_count() > 0, 30.0)
@@ -159,12 +163,16 @@ def run(quick: bool = False, n_requests: int | None = None) -> dict[str, Any]:
             start_pub.publish(pose_msg(*START))
             goal_pub.publish(pose_msg(*GOAL))
 
+            raw_lat: list[float] = []
+
             def request(i: int, timeout: float = 5.0) -> float | None:
-                n0 = paths.count()
+                n0, r0 = paths.count(), raw_paths.count()
                 t0 = time.perf_counter()
                 len_pub.publish(Float64(data=base + 0.001 * (i % 1000)))
                 if not wait_for(lambda: paths.count() > n0, timeout, poll=0.0002):
                     return None
+                if raw_paths.count() > r0:
+                    raw_lat.append((raw_paths.since(r0)[0][0] - t0) * 1e3)
                 return (paths.since(n0)[0][0] - t0) * 1e3
 
             for i in range(50):  # warm-up: imports, caches, discovery
@@ -173,6 +181,7 @@ def run(quick: bool = False, n_requests: int | None = None) -> dict[str, Any]:
             rss0 = node.rss_bytes()
             print(f"[node] latency/memory: {n_req} sequential requests ...", file=sys.stderr, flush=True)
             lat, lost = [], 0
+            raw_lat.clear()
             for i in range(n_req):
                 dt = request(i)
                 if dt is None:
@@ -182,6 +191,7 @@ def run(quick: bool = False, n_requests: int | None = None) -> dict[str, Any]:
             time.sleep(0.5)
             rss1 = node.rss_bytes()
             out["latency"] = {**_pct(lat), "timeouts": lost}
+            out["latency_serialized"] = _pct(raw_lat)
             out["memory"] = {"requests": n_req, "rss_before_mb": rss0 / 2**20, "rss_after_mb": rss1 / 2**20,
                              "growth_mb": (rss1 - rss0) / 2**20}
             out["throughput"] = []

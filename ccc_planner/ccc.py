@@ -479,9 +479,10 @@ def member_trajectory(g: FamilyGeometry, m: FamilyMember, r_min: float, desired_
 def assemble(pieces: list[Segment], start: Pose, goal: Pose, desired_length: float, r_min: float,
              r1: float, r2: float, r3: float, k: float) -> Trajectory:
     """A :class:`Trajectory` from non-empty segments: word, length, changeover points."""
-    word = "".join(s.letter for s in pieces)
-    changeovers = tuple(
-        (b.start.x, b.start.y) for a, b in zip(pieces, pieces[1:]) if a.curvature != b.curvature
-    )
-    total = math.fsum(s.length for s in pieces)
+    radii = [s.signed_radius for s in pieces]
+    word = "".join("S" if r is None else "L" if r > 0 else "R" for r in radii)
+    curvatures = [0.0 if r is None else 1.0 / r for r in radii]  # as Segment.curvature
+    changeovers = tuple((pieces[i + 1].start.x, pieces[i + 1].start.y) for i in range(len(pieces) - 1)
+                        if curvatures[i] != curvatures[i + 1])
+    total = math.fsum([s.length for s in pieces])
     return Trajectory(word, tuple(pieces), start, goal, total, desired_length, r_min, r1, r2, r3, k, changeovers)

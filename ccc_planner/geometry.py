@@ -92,12 +92,13 @@ def heading_on_circle(center: tuple[float, float], signed_radius: float, point: 
 def as_pose(value: object, name: str) -> Pose:
     """Validate a pose given as a 3-sequence of finite numbers and return a ``Pose``."""
     try:
-        x, y, theta = (float(v) for v in value)  # type: ignore[union-attr]
+        x, y, theta = value  # type: ignore[misc]
+        x, y, theta = float(x), float(y), float(theta)
     except (TypeError, ValueError):
         raise InvalidInputError(name, value, "a pose is three numbers (x metres, y metres, heading radians)") from None
-    for label, v in (("x", x), ("y", y), ("heading", theta)):
-        if not math.isfinite(v):
-            raise InvalidInputError(name, value, f"{label} must be finite")
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(theta)):
+        label = "x" if not math.isfinite(x) else "y" if not math.isfinite(y) else "heading"
+        raise InvalidInputError(name, value, f"{label} must be finite")
     return Pose(x, y, theta)
 
 

@@ -553,26 +553,30 @@ def solve_queries(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_
     """
     n = len(lengths)
     out: list[Trajectory | None] = [None] * n
-    coincident = [_is_coincident(Pose(*starts[i]), Pose(*goals[i]), float(r_mins[i])) for i in range(n)]
+    # the queries as Python floats once (indexing numpy rows one at a time costs more than the checks)
+    poses_a = [Pose(*row) for row in starts.tolist()]
+    poses_b = [Pose(*row) for row in goals.tolist()]
+    length_list, r_list = lengths.tolist(), r_mins.tolist()
+    coincident = [_is_coincident(poses_a[i], poses_b[i], r_list[i]) for i in range(n)]
     regular = np.array([i for i in range(n) if not coincident[i]], dtype=int)
     for i in range(n):
         if coincident[i]:
-            out[i] = min(_coincident_paths(Pose(*starts[i]), float(lengths[i]), float(r_mins[i])), key=_paper_key)
+            out[i] = min(_coincident_paths(poses_a[i], length_list[i], r_list[i]), key=_paper_key)
     todo = regular
-    dubins_match = _dubins_length_match(starts, goals, lengths, r_mins, pieces)
+    dubins_match = _dubins_length_match(starts, goals, lengths, r_mins, pieces).tolist()
     for grid in (GRID_POINTS, FINE_GRID_POINTS):
         if todo.size == 0:
             break
         best = _best_family_members(starts[todo], goals[todo], lengths[todo], r_mins[todo], grid)
-        for j, i in enumerate(todo):
+        for j, i in enumerate(todo.tolist()):
             if dubins_match[i]:
-                out[i] = _paper_choice(Pose(*starts[i]), Pose(*goals[i]), float(lengths[i]), float(r_mins[i]),
-                                       best.get(j), None if candidates is None else candidates[i])
+                out[i] = _paper_choice(poses_a[i], poses_b[i], length_list[i], r_list[i], best.get(j),
+                                       None if candidates is None else candidates[i])
             else:
                 out[i] = best.get(j)
-        todo = np.array([i for i in todo if out[i] is None], dtype=int)
-    for i in todo:  # last resort: terminal radii above r_min, then poses equal to within tolerance
-        a, b, L, r = Pose(*starts[i]), Pose(*goals[i]), float(lengths[i]), float(r_mins[i])
+        todo = np.array([i for i in todo.tolist() if out[i] is None], dtype=int)
+    for i in todo.tolist():  # last resort: terminal radii above r_min, then poses equal to within tolerance
+        a, b, L, r = poses_a[i], poses_b[i], length_list[i], r_list[i]
         paths = _varied_radius_paths(a, b, L, r) or _nearly_coincident_paths(a, b, L, r)
         out[i] = min(paths, key=_paper_key) if paths else None
     return out

@@ -295,7 +295,9 @@ def check_sampled_path(
             continue
         chord_dir = math.atan2(ys[i + 1] - ys[i], xs[i + 1] - xs[i])
         mean_heading = ths[i] + 0.5 * wrap(ths[i + 1] - ths[i])
-        assert abs(wrap(chord_dir - mean_heading)) < 1e-6, f"pose {i} orientation is not the path heading"
+        # a chord of 1e-10 m (a grid point next to a join) has a direction only to round-off / length
+        tol = 1e-6 + 1e-14 * scale / c
+        assert abs(wrap(chord_dir - mean_heading)) < tol, f"pose {i} orientation is not the path heading"
     for p in poses:
         assert p.header.frame_id == frame
 

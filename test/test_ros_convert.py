@@ -4,12 +4,19 @@ from __future__ import annotations
 
 import math
 import os
+from types import SimpleNamespace
 
+import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 os.environ.setdefault("ROS_PYTHON_CHECK_FIELDS", "1")
 
+from builtin_interfaces.msg import Time as TimeMsg  # noqa: E402
 from geometry_msgs.msg import Quaternion  # noqa: E402
+from nav_msgs.msg import Path  # noqa: E402
+from rclpy.serialization import deserialize_message  # noqa: E402
 from std_msgs.msg import Header  # noqa: E402
 from visualization_msgs.msg import Marker  # noqa: E402
 
@@ -166,3 +173,36 @@ def test_quaternion_norm_tolerance_boundary(norm2: float, accepted: bool) -> Non
     else:
         with pytest.raises(InvalidInputError, match="not normalised"):
             convert.yaw_from_quaternion(scaled, "q")
+
+
+_FRAME_CHARS = "abcdefghijklmnopqrstuvwxyz0123456789_/"
+
+
+@settings(max_examples=150, deadline=None, derandomize=True)
+@given(
+    n=st.integers(0, 40),
+    frame=st.text(_FRAME_CHARS, min_size=1, max_size=40),
+    per_pose=st.booleans(),
+    seed=st.integers(0, 2**32 - 1),
+)
+def test_path_cdr_is_the_message_the_middleware_reads(n: int, frame: str, per_pose: bool, seed: int) -> None:
+    """path_cdr's bytes deserialize (rclpy, this rmw) to exactly the Path path_from_samples builds."""
+    rng = np.random.default_rng(seed)
+    samples = SimpleNamespace(x=rng.uniform(-1e4, 1e4, n), y=rng.uniform(-1e4, 1e4, n), theta=rng.uniform(-7, 7, n))
+    header = Header(frame_id=frame, stamp=TimeMsg(sec=int(rng.integers(0, 2**31)), nanosec=int(rng.integers(0, 10**9))))
+    stamps_ns = np.sort(rng.integers(0, 2**31 * 10**9, n)) if per_pose else None
+    stamps = None if stamps_ns is None else [TimeMsg(sec=int(t // 10**9), nanosec=int(t % 10**9)) for t in stamps_ns]
+    wire = convert.path_cdr(samples, header, stamps_ns)
+    assert deserialize_message(wire, Path) == convert.path_from_samples(samples, header, stamps)
+
+
+def test_path_cdr_self_check_holds_here_and_catches_a_wrong_encoding(monkeypatch: pytest.MonkeyPatch) -> None:
+    assert convert.path_cdr_is_exact()
+    monkeypatch.setattr(convert, "CDR_LITTLE_ENDIAN", b"\x00\x00\x00\x00")  # claims big endian
+    assert not convert.path_cdr_is_exact()
+
+
+def test_path_cdr_refuses_stamps_beyond_builtin_time() -> None:
+    samples = SimpleNamespace(x=np.zeros(2), y=np.zeros(2), theta=np.zeros(2))
+    with pytest.raises(InvalidInputError, match="pose stamps"):
+        convert.path_cdr(samples, Header(frame_id="map"), np.array([0, 2**31 * 10**9]))

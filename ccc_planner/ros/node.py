@@ -26,6 +26,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time as TimeMsg
 from ccc_planner_msgs.msg import CCCTrajectory
@@ -194,7 +195,8 @@ class PlanResult:
 class PlanOutputs:
     """The messages published for one plan; ``coarsened_step`` (m) is set if MAX_PATH_POSES forced a coarser Path."""
 
-    path: Path
+    path: Path | bytes  # bytes: the serialized Path (see convert.path_cdr)
+    pose_count: int
     markers: MarkerArray
     trajectory: CCCTrajectory
     coarsened_step: float | None
@@ -255,6 +257,8 @@ class CCCPlannerNode(Node):
             DiagnosticStatus.OK, "waiting for start_pose, goal_pose and desired_length", {}
         )
 
+        # the topic's Path is written as CDR bytes when that encoding round-trips exactly through this middleware
+        self._path_as_cdr = convert.path_cdr_is_exact()
         self._path_pub = self.create_publisher(Path, "path", LATCHED_QOS)
         self._marker_pub = self.create_publisher(MarkerArray, "changeover_markers", LATCHED_QOS)
         self._traj_pub = self.create_publisher(CCCTrajectory, "trajectory", LATCHED_QOS)
@@ -272,7 +276,7 @@ class CCCPlannerNode(Node):
         self.create_timer(DIAGNOSTIC_PERIOD, self._guarded(self._publish_status))
         self.get_logger().info(
             f"ready: r_min={self.config.r_min:g} m, path_resolution={self.config.path_resolution:g} m, "
-            f"objective={self.config.objective}"
+            f"objective={self.config.objective}, path serialized {'directly' if self._path_as_cdr else 'from messages'}"
         )
 
     # ----------------------------------------------------------------- parameters
@@ -417,9 +421,10 @@ class CCCPlannerNode(Node):
     def _plan_outputs(self, result: PlanResult, stamp: TimeMsg, cfg: Config) -> PlanOutputs:
         """Build every output message of a plan (nothing is published if one of them fails)."""
         header = Header(frame_id=result.frame, stamp=stamp)
-        path, coarsened = self._path_msg(result, header, cfg)
+        path, count, coarsened = self._path_msg(result, header, cfg, serialized=self._path_as_cdr)
         return PlanOutputs(
             path=path,
+            pose_count=count,
             markers=convert.markers_from_trajectory(result.trajectory, header),
             trajectory=convert.trajectory_to_msg(result.trajectory, header),
             coarsened_step=coarsened,
@@ -437,7 +442,7 @@ class CCCPlannerNode(Node):
         if out.coarsened_step:
             message += f" (Path sampled every {out.coarsened_step:.6g} m to stay within {MAX_PATH_POSES} poses)"
         self._set_status(DiagnosticStatus.OK, message, values)
-        self.get_logger().info(f"{message} from {len(out.path.poses)} poses in frame {result.frame!r}")
+        self.get_logger().info(f"{message} from {out.pose_count} poses in frame {result.frame!r}")
 
     def _publish_failure(self, exc: BaseException, stamp: TimeMsg, cfg: Config) -> None:
         text = convert.error_text(exc)
@@ -472,19 +477,25 @@ class CCCPlannerNode(Node):
                 return frame
         return cfg.global_frame
 
-    def _path_msg(self, result: PlanResult, header: Header, cfg: Config) -> tuple[Path, float | None]:
-        """Sampled Path; returns it and the coarsened step (metres) if MAX_PATH_POSES forced one."""
+    def _path_msg(self, result: PlanResult, header: Header, cfg: Config, serialized: bool = False
+                  ) -> tuple[Path | bytes, int, float | None]:
+        """Sampled Path (as CDR bytes if ``serialized``), its pose count, and the coarsened step (metres)
+        if MAX_PATH_POSES forced one."""
         traj = result.trajectory
         step = cfg.path_resolution
         coarsened = None
         if traj.length / step > MAX_PATH_POSES - 4:  # grid points + the two joins + the end
             step = coarsened = traj.length / (MAX_PATH_POSES - 4)
         samples = sample_trajectory(traj, step)
-        pose_stamps = None
+        stamps_ns = None
         if result.target.kind == "time":
             t0 = _stamp_ns(result.start_stamp) or _stamp_ns(header.stamp)
-            pose_stamps = [_time_msg(t0 + round(float(s) / cfg.speed * 1e9)) for s in samples.s]
-        return convert.path_from_samples(samples, header, pose_stamps), coarsened
+            stamps_ns = [t0 + round(float(s) / cfg.speed * 1e9) for s in samples.s]
+        if serialized:
+            stamps = None if stamps_ns is None else np.array(stamps_ns, dtype=np.int64)
+            return convert.path_cdr(samples, header, stamps), len(samples.s), coarsened
+        pose_stamps = None if stamps_ns is None else [_time_msg(ns) for ns in stamps_ns]
+        return convert.path_from_samples(samples, header, pose_stamps), len(samples.s), coarsened
 
     # ----------------------------------------------------------------- diagnostics
 
@@ -541,7 +552,7 @@ class CCCPlannerNode(Node):
                 request.objective or cfg.objective,
             )
             header = Header(frame_id=result.frame, stamp=stamp)
-            response.path, _ = self._path_msg(result, header, cfg)
+            response.path, _, _ = self._path_msg(result, header, cfg)
             response.trajectory = convert.trajectory_to_msg(result.trajectory, header)
             response.reachable = convert.intervals_to_msg(result.reachable)
             response.error_code = convert.ERROR_NONE
