@@ -7,9 +7,10 @@ this process publishes ``start_pose``/``goal_pose`` once and then ``desired_leng
 
 * latency: ``desired_length`` publish -> ``path`` received, one request at a time (ms); also the arrival of
   the serialized ``path`` (a raw subscription: the same message before this process deserializes it);
-* throughput: requests published at 50, 200, 1000 /s for a few seconds; *answered* = distinct requests whose
-  plan arrived on ``trajectory``, *superseded* = the rest (the node keeps only the newest input, depth 10; the
-  latched outputs have depth 1, so a plan overtaken before delivery also counts as superseded here);
+* throughput: requests published at 50, 200, 1000 /s for a few seconds (only ``trajectory`` subscribed);
+  *answered* = distinct requests whose plan arrived on ``trajectory``, *superseded* = the rest (the node
+  keeps only the newest input, depth 10; the latched outputs have depth 1, so a plan overtaken before
+  delivery also counts as superseded here);
 * memory: the node's resident set size (``VmRSS`` of ``/proc/<pid>/status``) after a warm-up and after the
   latency run of 10^4 requests.
 
@@ -195,6 +196,10 @@ def run(quick: bool = False, n_requests: int | None = None) -> dict[str, Any]:
             out["memory"] = {"requests": n_req, "rss_before_mb": rss0 / 2**20, "rss_after_mb": rss1 / 2**20,
                              "growth_mb": (rss1 - rss0) / 2**20}
             out["throughput"] = []
+            # answers are counted on `trajectory`: drop the path subscriptions, so the rate this process can
+            # deserialize 250-pose Paths in Python (about 3 ms each) does not cap what it sees of the node
+            for sub in (paths.sub, raw_paths.sub):
+                env.destroy_subscription(sub)
             duration = 1.0 if quick else 3.0
             for k, rate in enumerate((50, 200, 1000)):
                 print(f"[node] throughput at {rate} requests/s for {duration:g} s ...", file=sys.stderr, flush=True)

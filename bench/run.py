@@ -80,6 +80,13 @@ def node_rows(node: dict[str, Any]) -> list[dict]:
              f"{lat['n']} requests, {lat['timeouts']} timeouts"),
         _row("node latency p99", "<= 20", lat["p99_ms"], "ms", lat["p99_ms"] <= 20.0),
     ]
+    raw = node.get("latency_serialized")
+    if raw:
+        rows += [
+            _row("node latency median, serialized path", "<= 5", raw["median_ms"], "ms", raw["median_ms"] <= 5.0,
+                 "the same requests: arrival of the path's bytes, before the Python subscriber deserializes them"),
+            _row("node latency p99, serialized path", "<= 20", raw["p99_ms"], "ms", raw["p99_ms"] <= 20.0),
+        ]
     for t in node["throughput"]:
         rows.append(_row(f"node at {t['rate_per_s']} req/s: answered", "-", t["answered"], f"of {t['sent']}", None,
                          f"superseded {t['superseded']}, {t['answered_per_s']:.0f} answers/s, "

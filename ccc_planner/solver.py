@@ -12,7 +12,7 @@ case-by-case strategies, this module searches those families numerically:
    |r2| = r_min -- plus a uniform grid;
 2. on each piece where |r2| >= r_min, l(k) is continuous: keep exact matches
    at its ends (which include the Dubins paths and the full-loop limits at the
-   jumps) and root-find l(k) = L between sign changes (vectorised Illinois);
+   jumps) and root-find l(k) = L between sign changes (vectorised regula falsi, Anderson-Bjoerck);
 3. rank the valid paths by the objective.
 
 ``paper``: terminal radii +-r_min; fewest changeovers, then lowest peak
@@ -138,7 +138,7 @@ def _approach_pole(g: FamilyGeometry, pole, off_lo, off_hi, loop1, loop3, target
     return best, f_best
 
 
-def _illinois(g: FamilyGeometry, pole, a, b, fa, fb, loop1, loop3, target, ftol) -> tuple[np.ndarray, FamilyMember]:
+def _regula_falsi(g: FamilyGeometry, pole, a, b, fa, fb, loop1, loop3, target, ftol) -> tuple[np.ndarray, FamilyMember]:
     """Vectorised regula falsi with the Anderson-Bjoerck weighting on offsets from ``pole``, bisecting
     when a secant step leaves the bracket and every 8th step.
 
@@ -271,7 +271,7 @@ def _solve_families(g: FamilyGeometry, target: np.ndarray, r_min: np.ndarray, ft
         sub, pb, l1b, l3b, tb = _take2(gg, idx), pole[idx], loop1[idx], loop3[idx], tgt[idx[0], 0]
         row, a, b, fa, fb = _subdivide(sub, pb, off_lo[idx], off_hi[idx], f_lo[idx], f_hi[idx], l1b, l3b, tb)
         sub = sub.take(row)
-        off, m = _illinois(sub, pb[row], a, b, fa, fb, l1b[row], l3b[row], tb[row], tol[idx[0], 0][row])
+        off, m = _regula_falsi(sub, pb[row], a, b, fa, fb, l1b[row], l3b[row], tb[row], tol[idx[0], 0][row])
         every = np.ones((row.size, 1), dtype=bool)
         found.append(_keep_good(_expand(sub), rm[idx[0]][row], tol[idx[0]][row], tb[row][:, None], every,
                                 idx[0][row][:, None], pb[row][:, None], off[:, None], l1b[row][:, None],
