@@ -479,10 +479,15 @@ def member_trajectory(g: FamilyGeometry, m: FamilyMember, r_min: float, desired_
 def assemble(pieces: list[Segment], start: Pose, goal: Pose, desired_length: float, r_min: float,
              r1: float, r2: float, r3: float, k: float) -> Trajectory:
     """A :class:`Trajectory` from non-empty segments: word, length, changeover points."""
-    radii = [s.signed_radius for s in pieces]
-    word = "".join("S" if r is None else "L" if r > 0 else "R" for r in radii)
-    curvatures = [0.0 if r is None else 1.0 / r for r in radii]  # as Segment.curvature
-    changeovers = tuple((pieces[i + 1].start.x, pieces[i + 1].start.y) for i in range(len(pieces) - 1)
-                        if curvatures[i] != curvatures[i + 1])
-    total = math.fsum([s.length for s in pieces])
+    letters, changeovers, lengths = [], [], []
+    previous = None
+    for seg in pieces:  # a plain loop: this runs once per planned path, thousands of times in a batch
+        r = seg.signed_radius
+        curvature = 0.0 if r is None else 1.0 / r  # as Segment.curvature
+        letters.append("S" if r is None else "L" if r > 0 else "R")
+        if previous is not None and curvature != previous:
+            changeovers.append((seg.start.x, seg.start.y))
+        previous = curvature
+        lengths.append(seg.length)
+    word, changeovers, total = "".join(letters), tuple(changeovers), math.fsum(lengths)
     return Trajectory(word, tuple(pieces), start, goal, total, desired_length, r_min, r1, r2, r3, k, changeovers)
