@@ -18,7 +18,10 @@ Reachable lengths (metres):
   whose path degenerates to the *very same path* as the shortest (e.g. goal
   straight ahead: LSL and RSR are both the bare straight) is that path, not an
   anti-parallel CSC path of Chen's lemma, so it is dropped too -- a perturbed
-  pair has the gap, and no CCC path fills it.  When ``l1 >= l2`` there is no
+  pair has the gap, and no CCC path fills it.  A pair whose short CCC word has an
+  empty middle arc (goal on the start's circle, to ``EMPTY_MIDDLE_TOL``) keeps
+  that pair's gap in both bounds: the short words leave l1, and CSC words as long
+  as ``l_m`` to the same tolerance leave l2.  When ``l1 >= l2`` there is no
   gap and the set is ``[l_m, inf)``;
 * ``"coincident"`` (A = B to within ``COINCIDENT_TOL``; ``l_m`` is 0 or round-off):
   ``{l_m} u [2 pi r_min, inf)``; ``l1 = l_m`` and
@@ -305,11 +308,17 @@ def reachable_intervals_and_pieces(starts: object, goals: object, r_min: object 
     short_is_csc = (same & np.isfinite(totals[:4])).any(axis=1)
     # an empty middle arc means the terminal circles coincide (goal on the start's circle): the word is
     # then one circle's arc, a CSC path with an empty straight, whatever round-off did to that CSC word
-    short_is_csc |= pieces[short_rows, 1] <= EMPTY_MIDDLE_TOL * path_scale
+    empty_middle = pieces[short_rows, 1] <= EMPTY_MIDDLE_TOL * path_scale  # (2, N)
+    short_is_csc |= empty_middle
     short_totals = np.where(np.isnan(totals[short_rows]) | short_is_csc, -np.inf, totals[short_rows])
     l1 = np.maximum(short_totals.max(axis=0), l_m)
     cols = np.arange(n)
     duplicate = _same_path_np(codes, lengths, codes[index, :, cols].T, lengths[index, :, cols].T, eps)
+    # a pair classified as "goal on the start's circle" (an empty short middle arc, above) keeps that pair's
+    # gap: a CSC word as long as l_m to the same tolerance is that one arc too (e.g. L + 1e-8 R), not a path
+    # of Chen's lemma that would close the gap
+    on_circle = empty_middle.any(axis=0)
+    duplicate[:4] |= on_circle & (totals[:4] <= l_m + EMPTY_MIDDLE_TOL * path_scale)
     csc_totals = np.where(np.isnan(totals[:4]) | (np.arange(4)[:, None] == index) | duplicate[:4], np.inf, totals[:4])
     long_totals = np.where(np.isnan(totals[long_rows]) | duplicate[long_rows], np.inf, totals[long_rows])
     l2 = np.minimum.reduce([l_m + TWO_PI * r, long_totals.min(axis=0), csc_totals.min(axis=0)])

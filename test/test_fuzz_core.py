@@ -213,6 +213,11 @@ FUZZ_REGRESSIONS = {
     "same_position_heading_9e-9_right": Case(
         (0.4973680985759765, -2.533946839387644, 2.1222690707161695),
         (0.4973680985759765, -2.533946839387644, 2.1222690800596067), 20.30364241518314, 1.53880469887616),
+    # seed 777 of the 10^5 run: goal ~3e-8 (relative) off the start circle; a CSC word L + 3e-9 R as long as l_m
+    # closed the on-circle gap in l2 (l1 kept it), so L in the gap was "reachable" but had no path: PlanningFailure
+    "on_start_circle_csc_closes_gap_fuzz777": Case(
+        (-4.292339504754428, -3.270405363894806, -0.3854324411547026),
+        (-0.577919544138517, -1.7736323599937902, 1.1515482146943998), 6.693887914871201, 2.8808353771364974),
     # smoothest objective, goal 1.9e-8 m ahead on the start circle, L = 1.8e-8 m (= l_m): PlanningFailure
     "smoothest_tiny_length_on_start_circle": Case(
         (-5.442988592128958, -10.0, -0.6117513183281109),
