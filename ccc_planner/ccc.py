@@ -220,11 +220,6 @@ class FamilyMember:
     length: np.ndarray
 
 
-def member_at(m: FamilyMember, index) -> FamilyMember:
-    """The member(s) at ``index`` of a vectorised evaluation."""
-    return FamilyMember(**{f: getattr(m, f)[index] for f in m.__dataclass_fields__})
-
-
 def validity_and_loops(g: FamilyGeometry, k: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """|kappa2| (1/m) and whether the first/last arc angles exceed pi, at k -- without the lengths.
 

@@ -319,10 +319,6 @@ def _keep_good(gg, rm, tol, tgt, hit, fam, pole, off, loop1, loop3, m: FamilyMem
     return Solutions(fam[hit][good], pole[hit][good], off[hit][good], loop1[hit][good], loop3[hit][good]), m
 
 
-def _slice_member(m: FamilyMember, cols: slice) -> FamilyMember:
-    return FamilyMember(**{f: getattr(m, f)[:, cols] for f in m.__dataclass_fields__})
-
-
 def _expand(g: FamilyGeometry) -> FamilyGeometry:
     """Add a trailing axis to every field so k of shape (F, P) broadcasts."""
     return FamilyGeometry(**{f: getattr(g, f)[:, None] for f in g.__dataclass_fields__})
