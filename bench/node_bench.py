@@ -143,7 +143,8 @@ def run(quick: bool = False, n_requests: int | None = None) -> dict[str, Any]:
 
     n_req = n_requests or (500 if quick else 10_000)
     base = reachable_lengths(START, GOAL, 1.0).intervals[-1][0] + 1.0
-    out: dict[str, Any] = {"quick": quick, "rmw": os.environ.get("RMW_IMPLEMENTATION", "")}
+    out: dict[str, Any] = {"quick": quick, "rmw": os.environ.get("RMW_IMPLEMENTATION", ""),
+                           "ros_python_check_fields": os.environ.get("ROS_PYTHON_CHECK_FIELDS", "")}
     with RosEnv("bench_node") as env:
         ns = unique_namespace("bench")
         node = NodeProcess(ns, env.domain_id)
@@ -230,6 +231,9 @@ def run(quick: bool = False, n_requests: int | None = None) -> dict[str, Any]:
 
 
 if __name__ == "__main__":
+    # keep the caller's choice of rosidl's Python field checks; unset means the ROS default (off), which
+    # test/ros_helpers.py would otherwise turn on for this process and the node it starts
+    os.environ.setdefault("ROS_PYTHON_CHECK_FIELDS", "")
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--requests", type=int, default=None)

@@ -8,7 +8,9 @@
 
 Core numbers: single-threaded wall-clock on this machine (other load on the machine shows up in them: the
 ``cpu`` line records the load average at the start). Node numbers: a separate ``ccc_planner_node`` process,
-real DDS on loopback (see ``bench/node_bench.py``). Targets are from the benchmarks issue.
+real DDS on loopback (see ``bench/node_bench.py``), in the ROS default configuration (rosidl's Python field
+checks off), and once more with ``ROS_PYTHON_CHECK_FIELDS=1`` as the tests run. Targets are from the
+benchmarks issue.
 """
 
 from __future__ import annotations
@@ -72,12 +74,29 @@ def core_rows(core: dict[str, Any]) -> list[dict]:
     return rows
 
 
-def node_rows(node: dict[str, Any]) -> list[dict]:
-    """Table rows of the node benchmark results."""
+def node_bench_process(quick: bool, field_checks: bool, requests: int | None = None) -> dict[str, Any]:
+    """``bench/node_bench.py`` in its own process (node and subscriber), with rosidl's Python field checks
+    on (``ROS_PYTHON_CHECK_FIELDS=1``, as the tests run) or off (unset: the ROS default). The setting is
+    read when message modules are imported, so each configuration needs a fresh process."""
+    import subprocess
+
+    env = dict(os.environ)
+    if field_checks:
+        env["ROS_PYTHON_CHECK_FIELDS"] = "1"
+    else:
+        env.pop("ROS_PYTHON_CHECK_FIELDS", None)
+    cmd = [sys.executable, str(HERE / "node_bench.py")] + (["--quick"] if quick else [])
+    cmd += ["--requests", str(requests)] if requests else []
+    done = subprocess.run(cmd, env=env, stdout=subprocess.PIPE, text=True, check=True)
+    return json.loads(done.stdout)
+
+
+def node_rows(node: dict[str, Any], checked: dict[str, Any] | None = None) -> list[dict]:
+    """Table rows of the node benchmark results (``checked``: the run with rosidl field checks on)."""
     lat = node["latency"]
     rows = [
         _row("node latency median", "<= 5", lat["median_ms"], "ms", lat["median_ms"] <= 5.0,
-             f"{lat['n']} requests, {lat['timeouts']} timeouts"),
+             f"{lat['n']} requests, {lat['timeouts']} timeouts; ROS default (no Python field checks)"),
         _row("node latency p99", "<= 20", lat["p99_ms"], "ms", lat["p99_ms"] <= 20.0),
     ]
     raw = node.get("latency_serialized")
@@ -86,6 +105,16 @@ def node_rows(node: dict[str, Any]) -> list[dict]:
             _row("node latency median, serialized path", "<= 5", raw["median_ms"], "ms", raw["median_ms"] <= 5.0,
                  "the same requests: arrival of the path's bytes, before the Python subscriber deserializes them"),
             _row("node latency p99, serialized path", "<= 20", raw["p99_ms"], "ms", raw["p99_ms"] <= 20.0),
+        ]
+    if checked:
+        lat, raw = checked["latency"], checked["latency_serialized"]
+        note = f"{lat['n']} requests with ROS_PYTHON_CHECK_FIELDS=1 (as in the tests), node and subscriber"
+        rows += [
+            _row("node latency median, field checks on", "<= 5", lat["median_ms"], "ms", lat["median_ms"] <= 5.0,
+                 note),
+            _row("node latency p99, field checks on", "<= 20", lat["p99_ms"], "ms", lat["p99_ms"] <= 20.0),
+            _row("node latency median, field checks on, serialized", "<= 5", raw["median_ms"], "ms",
+                 raw["median_ms"] <= 5.0),
         ]
     for t in node["throughput"]:
         rows.append(_row(f"node at {t['rate_per_s']} req/s: answered", "-", t["answered"], f"of {t['sent']}", None,
@@ -137,10 +166,12 @@ def main(argv: list[str] | None = None) -> int:
         rows += core_rows(results["core"])
     if args.only in (None, "node"):
         try:
-            import node_bench
+            import rclpy  # noqa: F401 - only to tell whether ROS is importable here
 
-            results["node"] = node_bench.run(args.quick)
-            rows += node_rows(results["node"])
+            results["node"] = node_bench_process(args.quick, field_checks=False)
+            results["node_field_checks"] = node_bench_process(args.quick, field_checks=True,
+                                                              requests=300 if args.quick else 2000)
+            rows += node_rows(results["node"], results["node_field_checks"])
         except ImportError as exc:
             results["node"] = {"error": f"ROS not importable ({exc}): run under scripts/env.sh / make bench"}
             rows.append(_row("node benchmarks", "-", None, "", None, results["node"]["error"]))
