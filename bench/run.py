@@ -20,6 +20,7 @@ import json
 import math
 import os
 import platform
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -78,8 +79,6 @@ def node_bench_process(quick: bool, field_checks: bool, requests: int | None = N
     """``bench/node_bench.py`` in its own process (node and subscriber), with rosidl's Python field checks
     on (``ROS_PYTHON_CHECK_FIELDS=1``, as the tests run) or off (unset: the ROS default). The setting is
     read when message modules are imported, so each configuration needs a fresh process."""
-    import subprocess
-
     env = dict(os.environ)
     if field_checks:
         env["ROS_PYTHON_CHECK_FIELDS"] = "1"

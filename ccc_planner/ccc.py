@@ -220,21 +220,13 @@ class FamilyMember:
     length: np.ndarray
 
 
-def validity_and_loops(g: FamilyGeometry, k: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """|kappa2| (1/m) and whether the first/last arc angles exceed pi, at k -- without the lengths.
-
-    The cheap part of :func:`evaluate`, for interval midpoints.
-    """
+def loop_flags(g: FamilyGeometry, k: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Whether the first/last arc angles exceed pi at ``k`` (radians): the part of :func:`evaluate` that
+    tells a near-full loop from an empty arc, for interval midpoints."""
     with np.errstate(divide="ignore", invalid="ignore"):
-        ck, sk = np.cos(k), np.sin(k)
-        ab, bb, cb, psi = g.a_bar, g.b_bar, g.c_bar, g.psi
-        den1, den3 = cb + ab * ck, cb - ab * ck
-        n1x, n1y = psi * (ab + cb * ck) / den1, psi * bb * sk / den1
-        n3x, n3y = psi * (ab - cb * ck) / den3, psi * bb * sk / den3
-        w1x, w1y = g.nx * n1x - g.ny * n1y, g.ny * n1x + g.nx * n1y
-        w3x, w3y = g.nx * n3x - g.ny * n3y, g.ny * n3x + g.nx * n3y
+        _, _, _, _, w1x, w1y, w3x, w3y, _ = _normals(g, np.cos(k), np.sin(k))
         phi1, phi3 = _terminal_arc_angles(g, w1x, w1y, w3x, w3y)
-        return _abs_middle_curvature(g, ck), phi1 > math.pi, phi3 > math.pi
+    return phi1 > math.pi, phi3 > math.pi
 
 
 def middle_curvature(g: FamilyGeometry, k: np.ndarray) -> np.ndarray:
@@ -245,7 +237,26 @@ def middle_curvature(g: FamilyGeometry, k: np.ndarray) -> np.ndarray:
 
 
 def _abs_middle_curvature(g: FamilyGeometry, ck: np.ndarray) -> np.ndarray:
-    return np.where(g.exists, np.abs(ck / (g.r1 * ck + g.psi * (g.c_bar + g.a_bar * ck))), np.inf)
+    return np.where(g.exists, np.abs(_middle_kappa(g, ck, g.c_bar + g.a_bar * ck)), np.inf)
+
+
+def _middle_kappa(g: FamilyGeometry, ck: np.ndarray, den1: np.ndarray) -> np.ndarray:
+    """Signed kappa2 = 1 / r2 (1/m) = cos k / (r1 cos k + psi (c_bar + a_bar cos k)); ``den1`` the bracket."""
+    return ck / (g.r1 * ck + g.psi * den1)
+
+
+def _normals(g: FamilyGeometry, ck: np.ndarray, sk: np.ndarray) -> tuple:
+    """n1, n3 (the normals at c1, c2 in the frame of o3 - o1), w1, w3 (the same in the plane) and
+    den1 = c_bar + a_bar cos k, from cos k and sin k (see the module docstring)."""
+    ab, bb, cb, psi = g.a_bar, g.b_bar, g.c_bar, g.psi
+    den1 = cb + ab * ck
+    den3 = cb - ab * ck
+    pbs = psi * bb * sk
+    n1x, n1y = psi * (ab + cb * ck) / den1, pbs / den1
+    n3x, n3y = psi * (ab - cb * ck) / den3, pbs / den3
+    w1x, w1y = g.nx * n1x - g.ny * n1y, g.ny * n1x + g.nx * n1y
+    w3x, w3y = g.nx * n3x - g.ny * n3y, g.ny * n3x + g.nx * n3y
+    return n1x, n1y, n3x, n3y, w1x, w1y, w3x, w3y, den1
 
 
 #: The straight-line limits k = +-pi/2 (3pi/2 is -pi/2 once round).
@@ -311,15 +322,8 @@ def member_lengths(g: FamilyGeometry, k: np.ndarray, loop1: np.ndarray | bool = 
 def _arcs(g: FamilyGeometry, ck, sk, loop1, loop3) -> tuple:
     """Unit normals w1, w3 at c1, c2; middle curvature; arc angles and lengths; total length (inf where
     the family does not exist or the straight runs backwards)."""
-    ab, bb, cb, psi = g.a_bar, g.b_bar, g.c_bar, g.psi
-    den1 = cb + ab * ck
-    den3 = cb - ab * ck
-    pbs = psi * bb * sk
-    n1x, n1y = psi * (ab + cb * ck) / den1, pbs / den1
-    n3x, n3y = psi * (ab - cb * ck) / den3, pbs / den3
-    w1x, w1y = g.nx * n1x - g.ny * n1y, g.ny * n1x + g.nx * n1y
-    w3x, w3y = g.nx * n3x - g.ny * n3y, g.ny * n3x + g.nx * n3y
-    kappa2 = ck / (g.r1 * ck + psi * den1)
+    n1x, n1y, n3x, n3y, w1x, w1y, w3x, w3y, den1 = _normals(g, ck, sk)
+    kappa2 = _middle_kappa(g, ck, den1)
     phi1, phi3 = _terminal_arc_angles(g, w1x, w1y, w3x, w3y)
     if loop1 is not False:
         phi1 = np.where(np.asarray(loop1) & (phi1 == 0.0), TWO_PI, phi1)
@@ -327,7 +331,7 @@ def _arcs(g: FamilyGeometry, ck, sk, loop1, loop3) -> tuple:
         phi3 = np.where(np.asarray(loop3) & (phi3 == 0.0), TWO_PI, phi3)
     # chord c2 - c1 = (o3 - o1) - r3 w3 + r1 w1, in the frame of n where o3 - o1 = (2 c_bar, 0): no
     # cancellation of absolute coordinates, so a chord of 1e-8 m keeps its direction (A ~ B)
-    chl_x = 2.0 * cb + (g.r1 * n1x - g.r3 * n3x)
+    chl_x = 2.0 * g.c_bar + (g.r1 * n1x - g.r3 * n3x)
     chl_y = g.r1 * n1y - g.r3 * n3y
     chx, chy = g.nx * chl_x - g.ny * chl_y, g.ny * chl_x + g.nx * chl_y
     touch = 1e-12 * (1.0 + np.abs(g.r1) + np.abs(g.r3) + g.c_bar)

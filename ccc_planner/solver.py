@@ -41,11 +41,11 @@ from .ccc import (
     evaluate,
     family_geometry,
     jump_parameters,
+    loop_flags,
     member_lengths,
     member_trajectory,
     middle_curvature,
     nearest_pole,
-    validity_and_loops,
 )
 from .dubins import DubinsPath, candidate_segment_lengths, dubins_candidates
 from .errors import InvalidInputError, PlanningFailure, UnreachableLengthError
@@ -193,7 +193,7 @@ def _loop_flags(g: FamilyGeometry, mid: np.ndarray, phi1: np.ndarray, phi3: np.n
     loop1, loop3 = np.zeros(mid.shape, dtype=bool), np.zeros(mid.shape, dtype=bool)
     idx = np.nonzero(near_zero(phi1) | near_zero(phi3))
     if idx[0].size:
-        _, loop1[idx], loop3[idx] = validity_and_loops(_take2(g, idx), mid[idx])
+        loop1[idx], loop3[idx] = loop_flags(_take2(g, idx), mid[idx])
     return loop1, loop3
 
 
