@@ -87,34 +87,43 @@ def batch_requests(n: int, seed: int = 3) -> list[dict[str, Any]]:
     length = reach.l_m + rng.uniform(0.0, 4.0 * math.pi * r)
     in_gap = reach.has_gap & (length > reach.l1) & (length < reach.l2)
     length = np.where(in_gap, reach.l2 + (length - reach.l1), length)
-    return [{"start": tuple(starts[i]), "goal": tuple(goals[i]), "length": float(length[i]), "r_min": float(r[i]),
-             "objective": "paper"} for i in range(n)]
+    return [{"start": a, "goal": b, "length": L, "r_min": radius, "objective": "paper"}  # plain floats, as from JSON
+            for a, b, L, radius in zip(starts.tolist(), goals.tolist(), length.tolist(), r.tolist())]
 
 
 def batch_throughput(sizes: list[int], budget: float = BATCH_TIME_BUDGET) -> dict[str, Any]:
-    """Solves per second of ``plan_batch`` for each batch size; sizes projected past ``budget`` s are skipped."""
+    """Solves per second of ``plan_batch`` for each batch size, in this process (``workers=1``) and in one
+    worker process per available CPU (after a warm-up batch that starts them; its time is reported as
+    ``pool_start_s``); sizes projected past ``budget`` s are skipped."""
     try:
-        from ccc_planner.batch import plan_batch
+        from ccc_planner.batch import PROCESS_CHUNK, available_cpus, plan_batch
     except ImportError as exc:
         return {"available": False, "reason": f"ccc_planner.batch: {exc}"}
     out: dict[str, Any] = {"available": True, "runs": []}
-    rate = None
-    for n in sizes:
-        if rate is not None and n / rate > budget:
-            out["runs"].append({"n": n, "skipped": True, "projected_s": n / rate,
-                                "reason": f"projected {n / rate:.0f} s > budget {budget:.0f} s at the measured rate"})
-            continue
-        requests = batch_requests(n)
-        t0 = time.perf_counter()
-        results = plan_batch(requests)
-        dt = time.perf_counter() - t0
-        rate = n / dt
-        failures = sum(isinstance(x, Exception) for x in results)
-        sample = [i for i in range(0, n, max(1, n // 200))]
-        invalid = sum(bool(check_path(results[i], requests[i]["start"], requests[i]["goal"], requests[i]["length"],
-                                      requests[i]["r_min"])) for i in sample if not isinstance(results[i], Exception))
-        out["runs"].append({"n": n, "seconds": dt, "solves_per_s": rate, "exceptions": failures,
-                            "validated_sample": len(sample), "invalid_in_sample": invalid})
+    cpus = available_cpus()
+    for workers in ([1, cpus] if cpus > 1 else [1]):
+        if workers > 1:
+            t0 = time.perf_counter()
+            plan_batch(batch_requests(2 * PROCESS_CHUNK * workers, seed=4), workers=workers)  # two tasks each
+            out["pool_start_s"] = time.perf_counter() - t0
+        rate = None
+        for n in sizes:
+            if rate is not None and n / rate > budget:
+                reason = f"projected {n / rate:.0f} s > budget {budget:.0f} s at the measured rate"
+                out["runs"].append({"n": n, "workers": workers, "skipped": True, "projected_s": n / rate,
+                                    "reason": reason})
+                continue
+            requests = batch_requests(n)
+            t0 = time.perf_counter()
+            results = plan_batch(requests, workers=workers)
+            dt = time.perf_counter() - t0
+            rate = n / dt
+            failures = sum(isinstance(x, Exception) for x in results)
+            sample = [i for i in range(0, n, max(1, n // 200))]
+            invalid = sum(bool(check_path(results[i], *(requests[i][f] for f in ("start", "goal", "length", "r_min"))))
+                          for i in sample if not isinstance(results[i], Exception))
+            out["runs"].append({"n": n, "workers": workers, "seconds": dt, "solves_per_s": rate,
+                                "exceptions": failures, "validated_sample": len(sample), "invalid_in_sample": invalid})
     return out
 
 

@@ -55,13 +55,16 @@ def core_rows(core: dict[str, Any]) -> list[dict]:
         rows.append(_row("plan_batch throughput", ">= 20000", None, "solves/s", None, batch.get("reason", "")))
     else:
         for run in batch["runs"]:
-            name = f"plan_batch {run['n']:.0e} queries".replace("+0", "")
+            workers = run.get("workers", 1)
+            name = f"plan_batch {run['n']:.0e} queries".replace("+0", "") + (
+                ", 1 process" if workers == 1 else f", {workers} worker processes")
             if run.get("skipped"):
                 rows.append(_row(name, ">= 20000", None, "solves/s", None, run["reason"]))
             else:
+                start = f"; pool start-up {batch['pool_start_s']:.2f} s before" if workers > 1 else ""
                 rows.append(_row(name, ">= 20000", run["solves_per_s"], "solves/s", run["solves_per_s"] >= 20000,
                                  f"{run['seconds']:.1f} s, {run['exceptions']} exceptions, "
-                                 f"{run['invalid_in_sample']}/{run['validated_sample']} sampled paths invalid"))
+                                 f"{run['invalid_in_sample']}/{run['validated_sample']} sampled paths invalid{start}"))
     sh = core["shortest"]
     rows.append(_row("Dubins shortest, ours vectorised", "-", sh["ours_vectorised_us"], "us/pair", None,
                      f"{sh['n_vectorised']} pairs"))

@@ -6,23 +6,62 @@ vectorised search over the four terminal-circle families of every query
 (:func:`ccc_planner.solver.solve_queries`), which is the very code
 :func:`ccc_planner.solver.plan` runs for a single query -- so a batch gives
 the same paths as planning each query alone.
+
+With ``workers > 1`` the search runs in that many worker processes (numpy holds
+Python's GIL between its calls, so threads barely overlap): each worker sends
+back, per query, the chosen family member (:class:`ccc_planner.solver.MemberChoice`)
+or the error, and this process builds the paths (:func:`ccc_planner.solver.build_choices`)
+while the workers search the next chunks.  The paths are the same either way.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+import gc
+import multiprocessing
+import os
+import threading
+import warnings
+from collections.abc import Iterable, Iterator, Mapping
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
+from contextlib import contextmanager
 
 import numpy as np
 
 from .errors import CCCPlannerError, InvalidInputError, PlanningFailure, UnreachableLengthError
 from .geometry import Trajectory
 from .reachability import intervals_contain, length_intervals, reachable_intervals_and_pieces, snap_length
-from .solver import _as_desired, _validate, plan, problem_scale, solve_queries
+from .solver import MemberChoice, _as_desired, _validate, build_choices, choose_paths, plan, problem_scale
 
 BatchResult = Trajectory | CCCPlannerError
 #: Queries solved together: every query is solved independently of the others, so this only trades numpy
 #: call overhead (small chunks) against cache misses on large temporaries (large chunks).
 CHUNK = 256
+#: Queries per task sent to a worker process (``workers > 1``); smaller batches than two tasks stay in
+#: this process, where they finish sooner than the round trip.
+PROCESS_CHUNK = 1024
+
+
+def available_cpus() -> int:
+    """CPUs this process may run on (its affinity mask where the platform has one)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
+@contextmanager
+def _cycle_collector_paused() -> Iterator[None]:
+    """Pause Python's cycle collector while a batch builds its paths: they hold no reference cycles, and
+    the collector's repeated passes over the growing result list cost about as much as building them
+    (10^5 queries: 18 000 solves/s with it paused, 14 000 without)."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
 
 
 def _parse(request: Mapping) -> tuple:
@@ -35,7 +74,15 @@ def _parse(request: Mapping) -> tuple:
                      request.get("objective", "paper"))
 
 
-def plan_batch(requests: Iterable[Mapping]) -> list[BatchResult]:
+def _checked_workers(workers: object) -> int:
+    if workers is None:
+        return available_cpus()
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise InvalidInputError("workers", workers, "must be an integer >= 1 (or None: one per available CPU)")
+    return workers
+
+
+def plan_batch(requests: Iterable[Mapping], workers: int | None = 1) -> list[BatchResult]:
     """Plan every request; each result is a Trajectory or the error for that request.
 
     A request is a mapping ``{"start": [x, y, th], "goal": [x, y, th],
@@ -43,20 +90,40 @@ def plan_batch(requests: Iterable[Mapping]) -> list[BatchResult]:
     "smoothest"}`` in metres and radians.  Bad or unreachable requests give
     an :class:`InvalidInputError` / :class:`UnreachableLengthError` in their
     slot; the batch itself never raises for one bad request.
+
+    ``workers``: processes that search ``paper`` requests side by side (``None``: one per CPU
+    this process may use).  Batches of fewer than ``2 * PROCESS_CHUNK`` paper requests, and
+    ``smoothest`` requests, are solved in this process.  Worker processes start with the
+    ``forkserver`` method (``spawn`` where there is none) on first use and are kept for later
+    batches; as with any such pool, a script must call this under ``if __name__ == "__main__":``.
+    If the workers fail, the batch is solved in this process with a :class:`RuntimeWarning`.
+    The results do not depend on ``workers``.
     """
-    requests = list(requests)
+    workers = _checked_workers(workers)
+    with _cycle_collector_paused():
+        return _plan_batch(list(requests), workers)
+
+
+def _plan_batch(requests: list, workers: int) -> list[BatchResult]:
     results: list[BatchResult | None] = [None] * len(requests)
     parsed = {}
     for i, request in enumerate(requests):
         try:
             parsed[i] = _parse(request)
         except CCCPlannerError as error:
-            results[i] = error
+            results[i] = error.with_traceback(None)  # no cycle through this frame
     paper = [i for i, p in parsed.items() if requests[i].get("objective", "paper") == "paper"]
     for i in parsed.keys() - set(paper):
         results[i] = _plan_one(*parsed[i], objective=requests[i]["objective"])
     if paper:
-        _plan_paper(paper, parsed, results)
+        arrays = [np.array([parsed[i][field] for i in paper], dtype=float) for field in range(4)]
+        solved = None
+        if workers > 1 and len(paper) >= 2 * PROCESS_CHUNK:
+            solved = _solve_in_processes(*arrays, workers)
+        if solved is None:
+            solved = _solve_here(*arrays)
+        for i, result in zip(paper, solved):
+            results[i] = result
     return results  # type: ignore[return-value]
 
 
@@ -64,32 +131,92 @@ def _plan_one(start, goal, length, r_min, objective: str) -> BatchResult:
     try:
         return plan(start, goal, length, r_min, objective)
     except CCCPlannerError as error:
-        return error
+        return error.with_traceback(None)
 
 
-def _plan_paper(indices: list[int], parsed: dict, results: list) -> None:
-    starts = np.array([parsed[i][0] for i in indices], dtype=float)
-    goals = np.array([parsed[i][1] for i in indices], dtype=float)
-    lengths = np.array([parsed[i][2] for i in indices], dtype=float)
-    r_mins = np.array([parsed[i][3] for i in indices], dtype=float)
+def _solve_here(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_mins: np.ndarray,
+                build: bool = True) -> list[BatchResult | MemberChoice]:
+    """Paper-objective results of N validated queries (metres, radians): paths (or, with ``build=False``,
+    the :class:`MemberChoice` of queries whose path is a plain family member) and errors."""
+    results: list[BatchResult | MemberChoice | None] = [None] * len(lengths)
     reach, pieces = reachable_intervals_and_pieces(starts, goals, r_mins)
     keep = []
     targets = lengths.copy()
-    for j, i in enumerate(indices):
-        intervals = length_intervals(float(reach.l_m[j]), float(reach.l1[j]), float(reach.l2[j]),
-                                     bool(reach.has_gap[j]), bool(reach.class_code[j] == 0), float(r_mins[j]))
-        if intervals_contain(intervals, lengths[j], r_mins[j]):
+    columns = zip(reach.l_m.tolist(), reach.l1.tolist(), reach.l2.tolist(), reach.has_gap.tolist(),
+                  (reach.class_code == 0).tolist(), lengths.tolist(), r_mins.tolist())
+    for j, (l_m, l1, l2, has_gap, coincident, length, r_min) in enumerate(columns):
+        intervals = length_intervals(l_m, l1, l2, has_gap, coincident, r_min)
+        if intervals_contain(intervals, length, r_min):
             keep.append(j)
-            targets[j] = snap_length(intervals, lengths[j])
+            targets[j] = snap_length(intervals, length)
         else:
-            results[i] = UnreachableLengthError(lengths[j], intervals)
+            results[j] = UnreachableLengthError(length, intervals)
     keep_arr = np.array(keep, dtype=int)
-    paths: list = []
     for lo in range(0, keep_arr.size, CHUNK):  # per-query independent: chunks keep the arrays in cache
         part = keep_arr[lo:lo + CHUNK]
-        paths += solve_queries(starts[part], goals[part], targets[part], r_mins[part], pieces[:, :, part])
-    for j, path in zip(keep_arr, paths):
-        i = indices[j]
-        scale = problem_scale(parsed[i][0], parsed[i][1], lengths[j], r_mins[j])
-        results[i] = _as_desired(path, float(lengths[j])) if path is not None else PlanningFailure(
-            f"no CCC path of length {lengths[j]!r} found (scale {scale:.3g} m) although reachable")
+        paths = choose_paths(starts[part], goals[part], targets[part], r_mins[part], pieces[:, :, part], build=build)
+        for j, path in zip(part.tolist(), paths):
+            length = float(lengths[j])
+            if isinstance(path, Trajectory):
+                results[j] = _as_desired(path, length)
+            elif path is None:
+                scale = problem_scale(tuple(starts[j]), tuple(goals[j]), length, float(r_mins[j]))
+                results[j] = PlanningFailure(
+                    f"no CCC path of length {length!r} found (scale {scale:.3g} m) although reachable")
+            else:
+                results[j] = path  # a MemberChoice, built by the caller
+    return results  # type: ignore[return-value]
+
+
+def _solve_task(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_mins: np.ndarray) -> list:
+    """What a worker process runs: :func:`_solve_here` without building the family members."""
+    with _cycle_collector_paused():
+        return _solve_here(starts, goals, lengths, r_mins, build=False)
+
+
+_POOLS: dict[int, ProcessPoolExecutor] = {}
+_POOLS_LOCK = threading.Lock()
+
+
+def _process_pool(workers: int) -> ProcessPoolExecutor:
+    """The pool of ``workers`` processes, started on first use and kept (shut down at interpreter exit)."""
+    with _POOLS_LOCK:
+        pool = _POOLS.get(workers)
+        if pool is None:
+            method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
+            pool = _POOLS[workers] = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context(method))
+        return pool
+
+
+def _discard_pool(workers: int) -> None:
+    with _POOLS_LOCK:
+        pool = _POOLS.pop(workers, None)
+    if pool is not None:
+        pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _solve_in_processes(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_mins: np.ndarray,
+                        workers: int) -> list[BatchResult] | None:
+    """:func:`_solve_here` in worker processes, chunk by chunk; ``None`` (with a warning) if they fail."""
+    bounds = [(lo, min(lo + PROCESS_CHUNK, lengths.size)) for lo in range(0, lengths.size, PROCESS_CHUNK)]
+    try:
+        pool = _process_pool(workers)
+        futures = [pool.submit(_solve_task, starts[lo:hi], goals[lo:hi], lengths[lo:hi], r_mins[lo:hi])
+                   for lo, hi in bounds]
+        solved: list[BatchResult] = []
+        for (lo, _), future in zip(bounds, futures):  # build one chunk while the workers search the next
+            part = future.result()
+            chosen = [j for j, value in enumerate(part) if isinstance(value, MemberChoice)]
+            index = np.array(chosen, dtype=int) + lo
+            paths = build_choices(starts[index], goals[index], lengths[index], r_mins[index],
+                                  [part[j] for j in chosen])
+            for j, path in zip(chosen, paths):
+                part[j] = path
+            solved += part
+        return solved
+    except (BrokenProcessPool, OSError, RuntimeError) as exc:
+        _discard_pool(workers)
+        warnings.warn(f"plan_batch: worker processes failed ({type(exc).__name__}: {exc}); solving in this "
+                      "process (a script that starts workers must do so under if __name__ == '__main__':)",
+                      RuntimeWarning, stacklevel=3)
+        return None

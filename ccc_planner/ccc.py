@@ -450,29 +450,47 @@ def curvature_limit_parameters(g: FamilyGeometry, r_min: np.ndarray) -> np.ndarr
 
 def member_trajectory(g: FamilyGeometry, m: FamilyMember, r_min: float, desired_length: float) -> Trajectory:
     """Build the path of one (scalar) family member as a :class:`Trajectory`."""
-    start = Pose(float(g.ax), float(g.ay), float(g.alpha))
-    goal = Pose(float(g.bx), float(g.by), float(g.beta))
-    r1, r3 = float(g.r1), float(g.r3)
-    kappa2 = float(m.kappa2)
+    return member_trajectories(g, m, None, [r_min], [desired_length])[0]  # None: a 0-d field as one row
+
+
+#: The fields of a family and of a member that its path is built from, in :func:`_member_path`'s order.
+_PATH_GEOMETRY = ("ax", "ay", "alpha", "bx", "by", "beta", "r1", "r3", "o1x", "o1y", "o3x", "o3y")
+_PATH_MEMBER = ("k", "c1x", "c1y", "c2x", "c2y", "theta1", "theta2", "kappa2", "phi1", "phi2", "phi3",
+                "len1", "len2", "len3")
+
+
+def member_trajectories(g: FamilyGeometry, m: FamilyMember, index, r_mins, desired_lengths) -> list[Trajectory]:
+    """:func:`member_trajectory` of the members at ``index`` of a vectorised evaluation (``r_mins``,
+    ``desired_lengths``: metres, one per member).  The fields are read out as Python floats once for all
+    of them: the same values as indexing one member at a time, without a numpy scalar per field."""
+    columns = [np.asarray(getattr(g, f))[index].tolist() for f in _PATH_GEOMETRY]
+    columns += [np.asarray(getattr(m, f))[index].tolist() for f in _PATH_MEMBER]
+    return [_member_path(row, float(r_min), float(desired))
+            for row, r_min, desired in zip(zip(*columns), r_mins, desired_lengths)]
+
+
+def _member_path(row: tuple, r_min: float, desired_length: float) -> Trajectory:
+    """The path of one member from its ``_PATH_GEOMETRY`` + ``_PATH_MEMBER`` fields (floats)."""
+    (ax, ay, alpha, bx, by, beta, r1, r3, o1x, o1y, o3x, o3y,
+     k, c1x, c1y, c2x, c2y, theta1, theta2, kappa2, phi1, phi2, phi3, len1, len2, len3) = row
+    start, goal = Pose(ax, ay, alpha), Pose(bx, by, beta)
     # an arc whose turn angle is below the snap (1e-10 rad) is a straight to within 1e-10 of its length
-    r2 = math.inf if kappa2 == 0.0 or float(m.phi2) == 0.0 else 1.0 / kappa2
-    if abs(r2) < r_min and abs(r2) > r_min * (1 - 1e-9):
+    r2 = math.inf if kappa2 == 0.0 or phi2 == 0.0 else 1.0 / kappa2
+    if r_min * (1 - 1e-9) < abs(r2) < r_min:
         r2 = math.copysign(r_min, r2)  # on the curvature limit |r2| = r_min by construction
-    c1 = (float(m.c1x), float(m.c1y))
-    c2 = (float(m.c2x), float(m.c2y))
-    p1 = Pose(c1[0], c1[1], float(m.theta1))
-    p2 = Pose(c2[0], c2[1], float(m.theta2))
+    p1 = Pose(c1x, c1y, theta1)
+    p2 = Pose(c2x, c2y, theta2)
     pieces: list[Segment] = []
-    if m.len1 > 0.0:
-        pieces.append(Segment(r1, (float(g.o1x), float(g.o1y)), start, p1, float(m.phi1), float(m.len1)))
-    if m.len2 > 0.0:
+    if len1 > 0.0:
+        pieces.append(Segment(r1, (o1x, o1y), start, p1, phi1, len1))
+    if len2 > 0.0:
         if math.isinf(r2):
-            pieces.append(Segment(None, None, p1, Pose(p2.x, p2.y, p1.theta), 0.0, float(m.len2)))
+            pieces.append(Segment(None, None, p1, Pose(c2x, c2y, theta1), 0.0, len2))
         else:
-            pieces.append(Segment(r2, turning_center(p1, r2), p1, p2, float(m.phi2), float(m.len2)))
-    if m.len3 > 0.0:
-        pieces.append(Segment(r3, (float(g.o3x), float(g.o3y)), p2, goal, float(m.phi3), float(m.len3)))
-    return assemble(pieces, start, goal, desired_length, r_min, r1, r2, r3, float(m.k))
+            pieces.append(Segment(r2, turning_center(p1, r2), p1, p2, phi2, len2))
+    if len3 > 0.0:
+        pieces.append(Segment(r3, (o3x, o3y), p2, goal, phi3, len3))
+    return assemble(pieces, start, goal, desired_length, r_min, r1, r2, r3, k)
 
 
 def assemble(pieces: list[Segment], start: Pose, goal: Pose, desired_length: float, r_min: float,

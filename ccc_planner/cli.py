@@ -8,7 +8,8 @@ Sub-commands (poses are ``X Y TH``: metres, metres, heading in radians CCW from 
 * ``ccc-plan reach --start X Y TH --goal X Y TH [--r-min R] [--plot out.png]`` -- the reachable-length
   set (Chen et al.) of the pair;
 * ``--batch`` on either: one JSON request per line on stdin, one JSON result per line on stdout, each
-  with the request's ``id``; a bad line gets an error object and never stops the run.
+  with the request's ``id``; a bad line gets an error object and never stops the run.  ``path --batch
+  --workers N`` searches large batches in N worker processes (:func:`ccc_planner.batch.plan_batch`).
 
 Output is always valid JSON (non-finite numbers are written as ``null``).  Exit codes:
 ``0`` success (always in batch mode), ``2`` invalid input (also argparse usage errors),
@@ -99,6 +100,16 @@ def _add_pair_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--batch", action="store_true", help="read JSON requests from stdin, one per line")
 
 
+def _worker_count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"invalid --workers {text!r}: an integer >= 1") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"invalid --workers {value}: must be >= 1")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``ccc-plan`` argument parser."""
     parser = argparse.ArgumentParser(
@@ -111,6 +122,8 @@ def build_parser() -> argparse.ArgumentParser:
     path.add_argument("--objective", choices=OBJECTIVES, default="paper", help="path ranking (default paper)")
     path.add_argument("--speed", type=float, help="constant speed in m/s (with --arrival-time)")
     path.add_argument("--arrival-time", type=float, help="desired arrival time in seconds (with --speed)")
+    path.add_argument("--workers", type=_worker_count, default=1, metavar="N",
+                      help="with --batch: worker processes for large batches (default 1: this process)")
     reach = sub.add_parser("reach", help="reachable lengths between two poses")
     _add_pair_arguments(reach)
     return parser
@@ -247,15 +260,15 @@ def _batch_error(ident: Any, exc: BaseException) -> dict:
     return {"id": ident, **error_object(exc)}
 
 
-def _solve_path_requests(requests: list[dict]) -> list[Trajectory | BaseException]:
+def _solve_path_requests(requests: list[dict], workers: int = 1) -> list[Trajectory | BaseException]:
     """Results of ``requests`` (dicts of ``plan`` arguments) in order: a path or the error it raised."""
     try:
-        return list(plan_batch(requests))
+        return list(plan_batch(requests, workers=workers))
     except Exception as exc:  # noqa: BLE001 -- plan_batch never raises for one request; never crash the run
         return [exc] * len(requests)
 
 
-def run_path_batch(lines: Iterable[str], out: IO[str]) -> int:
+def run_path_batch(lines: Iterable[str], out: IO[str], workers: int = 1) -> int:
     """``ccc-plan path --batch``: every request line answered on its own output line."""
     entries: list[tuple[Any, dict | BaseException]] = []
     for ident, obj in _read_requests(lines):
@@ -266,7 +279,7 @@ def run_path_batch(lines: Iterable[str], out: IO[str]) -> int:
                 obj = exc
         entries.append((ident, obj))
     todo = [obj for _, obj in entries if isinstance(obj, dict)]
-    solved = iter(_solve_path_requests(todo) if todo else [])
+    solved = iter(_solve_path_requests(todo, workers) if todo else [])
     for ident, obj in entries:
         result = next(solved) if isinstance(obj, dict) else obj
         if isinstance(result, BaseException):
@@ -308,7 +321,9 @@ def main(argv: Sequence[str] | None = None, stdin: IO[str] | None = None, stdout
             print("ccc-plan: error: --plot cannot be combined with --batch", file=sys.stderr)
             return EXIT_INVALID
         lines = stdin if stdin is not None else sys.stdin
-        return run_path_batch(lines, out) if args.command == "path" else run_reach_batch(lines, out)
+        if args.command == "path":
+            return run_path_batch(lines, out, args.workers)
+        return run_reach_batch(lines, out)
     return run_path(args, out) if args.command == "path" else run_reach(args, out)
 
 

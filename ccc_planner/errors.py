@@ -27,6 +27,9 @@ class InvalidInputError(CCCPlannerError, ValueError):
         self.reason = reason
         super().__init__(f"invalid {name} = {value!r}: {reason}")
 
+    def __reduce__(self):  # picklable (a batch worker process sends it back): rebuilt from its arguments
+        return type(self), (self.name, self.value, self.reason)
+
 
 def format_intervals(intervals: Sequence[tuple[float, float]]) -> str:
     """Render length intervals in metres as ``[lo, hi] ∪ [lo, inf)``."""
@@ -62,6 +65,7 @@ class UnreachableLengthError(CCCPlannerError, ValueError):
         scale: float = 1.0,
     ) -> None:
         self.desired_length = desired_length
+        self._format = (what, unit, scale)
         self.reachable = tuple((float(lo), float(hi)) for lo, hi in reachable)
         below = [min(hi, desired_length) for lo, hi in self.reachable if lo <= desired_length]
         above = [lo for lo, _ in self.reachable if lo >= desired_length]
@@ -78,6 +82,9 @@ class UnreachableLengthError(CCCPlannerError, ValueError):
             f"reachable {what}s: {format_intervals(scaled)} {unit}"
             + (f" ({', '.join(near)})" if near else "")
         )
+
+    def __reduce__(self):  # picklable (a batch worker process sends it back): rebuilt from its arguments
+        return type(self), (self.desired_length, self.reachable, *self._format)
 
 
 class PlanningFailure(CCCPlannerError, RuntimeError):

@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections import namedtuple
 from collections.abc import Sequence
 from typing import NamedTuple
 
@@ -43,7 +42,7 @@ from .ccc import (
     jump_parameters,
     loop_flags,
     member_lengths,
-    member_trajectory,
+    member_trajectories,
     middle_curvature,
     nearest_pole,
 )
@@ -353,18 +352,8 @@ def _family_paths(start: Pose, goal: Pose, length: float, r_min: float, r1: Sequ
 
 def _member_trajectories(g: FamilyGeometry, m: FamilyMember, index: np.ndarray, r_mins: Sequence[float],
                          lengths: Sequence[float]) -> list[Trajectory]:
-    """``member_trajectory`` of the members ``index`` of a vectorised evaluation: the fields are read
-    out as Python floats once for all of them (the same values as indexing one member at a time)."""
-    gcols = [getattr(g, f)[index].tolist() for f in FamilyGeometry.__dataclass_fields__]
-    mcols = [getattr(m, f)[index].tolist() for f in FamilyMember.__dataclass_fields__]
-    return [member_trajectory(_GeometryRow(*grow), _MemberRow(*mrow), float(r), float(length))
-            for grow, mrow, r, length in zip(zip(*gcols), zip(*mcols), r_mins, lengths)]
-
-
-#: One family / one member as plain floats, read the way :func:`member_trajectory` reads the dataclasses
-#: (a named tuple is built several times faster than a frozen dataclass of ~20 fields).
-_GeometryRow = namedtuple("_GeometryRow", list(FamilyGeometry.__dataclass_fields__))
-_MemberRow = namedtuple("_MemberRow", list(FamilyMember.__dataclass_fields__))
+    """The paths of the members ``index`` of a vectorised evaluation (``r_mins``, ``lengths`` in metres)."""
+    return member_trajectories(g, m, index, r_mins, lengths)
 
 
 def _dubins_paths(start: Pose, goal: Pose, length: float, r_min: float,
@@ -497,8 +486,22 @@ def _terminal_families(starts: np.ndarray, goals: np.ndarray, r_mins: np.ndarray
     return family_geometry(np.repeat(starts, 4, axis=0), np.repeat(goals, 4, axis=0), r1, r3)
 
 
-def _best_family_members(starts, goals, lengths, r_mins, grid: int) -> dict[int, Trajectory]:
-    """Best (paper objective) member of the +-r_min families for each query that has one."""
+class MemberChoice(NamedTuple):
+    """A chosen member of a query's four +-r_min families, to be built into a path later (and elsewhere:
+    a worker process sends these instead of paths).  ``family`` indexes ``SIGN_PAIRS``; the member is
+    at k = ``pole + offset`` (radians) with the loop flags of its interval (see :class:`Solutions`)."""
+
+    family: int
+    pole: float
+    offset: float
+    loop1: bool
+    loop3: bool
+
+
+def _best_family_members(starts, goals, lengths, r_mins, grid: int, build: np.ndarray | None = None
+                         ) -> dict[int, Trajectory | MemberChoice]:
+    """Best (paper objective) member of the +-r_min families for each query that has one: built into a
+    Trajectory where ``build`` (bool per query; default every query), else as a :class:`MemberChoice`."""
     n = len(lengths)
     g = _terminal_families(starts, goals, r_mins)
     scale = np.maximum.reduce([np.ones(n), np.hypot(*(goals[:, :2] - starts[:, :2]).T), lengths, r_mins])
@@ -512,8 +515,32 @@ def _best_family_members(starts, goals, lengths, r_mins, grid: int) -> dict[int,
     query = fam // 4
     order = np.lexsort((m.k, fam, jump, peak, changeovers, query))
     first = order[np.r_[True, query[order][1:] != query[order][:-1]]]
-    paths = _member_trajectories(sub, m, first, r_mins[query[first]], lengths[query[first]])
-    return dict(zip(query[first].tolist(), paths))
+    built = first if build is None else first[build[query[first]]]
+    paths = _member_trajectories(sub, m, built, r_mins[query[built]], lengths[query[built]])
+    out: dict[int, Trajectory | MemberChoice] = dict(zip(query[built].tolist(), paths))
+    if build is not None:
+        later = first[~build[query[first]]]
+        columns = ((fam[later] % 4).tolist(), found.pole[later].tolist(), found.offset[later].tolist(),
+                   found.loop1[later].tolist(), found.loop3[later].tolist())
+        out.update(zip(query[later].tolist(), (MemberChoice(*c) for c in zip(*columns))))
+    return out
+
+
+def build_choices(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_mins: np.ndarray,
+                  choices: Sequence[MemberChoice]) -> list[Trajectory]:
+    """The paths of family members chosen by :func:`choose_paths` (``build=False``) for N queries.
+
+    The families are computed and the members evaluated again, with the same elementwise operations
+    as the search, so the paths are those the search would have built (``lengths``: metres, desired).
+    """
+    if not choices:
+        return []
+    n = len(choices)
+    family, pole, offset, loop1, loop3 = (np.array(c) for c in zip(*choices))
+    signs = np.array(SIGN_PAIRS)[family]
+    g = family_geometry(starts, goals, r_mins * signs[:, 0], r_mins * signs[:, 1])  # as _terminal_families
+    m = evaluate(g, pole, loop1, loop3, offset)
+    return _member_trajectories(g, m, np.arange(n), r_mins.tolist(), lengths.tolist())
 
 
 def _paper_choice(start: Pose, goal: Pose, length: float, r_min: float, family_best: Trajectory | None,
@@ -547,8 +574,16 @@ def solve_queries(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_
     ``pieces`` (8, 3, N) and ``candidates`` (N lists): the Dubins candidates of the queries
     (``candidate_segment_lengths`` / ``dubins_candidates``) if the caller has computed them already.
     """
+    return choose_paths(starts, goals, lengths, r_mins, pieces, candidates)  # type: ignore[return-value]
+
+
+def choose_paths(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_mins: np.ndarray,
+                 pieces: np.ndarray | None = None, candidates: Sequence[list[DubinsPath]] | None = None,
+                 build: bool = True) -> list[Trajectory | MemberChoice | None]:
+    """:func:`solve_queries`; with ``build=False`` a query whose best path is a plain family member
+    gets its :class:`MemberChoice` instead (for :func:`build_choices`), the other queries their paths."""
     n = len(lengths)
-    out: list[Trajectory | None] = [None] * n
+    out: list[Trajectory | MemberChoice | None] = [None] * n
     # the queries as Python floats once (indexing numpy rows one at a time costs more than the checks)
     poses_a = [Pose(*row) for row in starts.tolist()]
     poses_b = [Pose(*row) for row in goals.tolist()]
@@ -559,13 +594,16 @@ def solve_queries(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_
         if coincident[i]:
             out[i] = min(_coincident_paths(poses_a[i], length_list[i], r_list[i]), key=_paper_key)
     todo = regular
-    dubins_match = _dubins_length_match(starts, goals, lengths, r_mins, pieces).tolist()
+    dubins_match = _dubins_length_match(starts, goals, lengths, r_mins, pieces)
+    matches = dubins_match.tolist()
     for grid in (GRID_POINTS, FINE_GRID_POINTS):
         if todo.size == 0:
             break
-        best = _best_family_members(starts[todo], goals[todo], lengths[todo], r_mins[todo], grid)
+        # a member compared with Dubins paths is built here; the others may be built later
+        best = _best_family_members(starts[todo], goals[todo], lengths[todo], r_mins[todo], grid,
+                                    None if build else dubins_match[todo])
         for j, i in enumerate(todo.tolist()):
-            if dubins_match[i]:
+            if matches[i]:
                 out[i] = _paper_choice(poses_a[i], poses_b[i], length_list[i], r_list[i], best.get(j),
                                        None if candidates is None else candidates[i])
             else:
@@ -707,5 +745,5 @@ def plan_with_reachability(start: object, goal: object, length: float, r_min: fl
     return _as_desired(best, L), reach
 
 
-__all__ = ["OBJECTIVES", "member_keys", "plan", "plan_all", "plan_with_reachability", "problem_scale",
-           "solve_families", "solve_queries"]
+__all__ = ["OBJECTIVES", "MemberChoice", "build_choices", "choose_paths", "member_keys", "plan", "plan_all",
+           "plan_with_reachability", "problem_scale", "solve_families", "solve_queries"]

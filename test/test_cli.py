@@ -233,3 +233,34 @@ def test_subprocess_module_entry_point():
     proc = subprocess.run([sys.executable, "-m", "ccc_planner.cli", "path", *EX1, "--length", "5"],
                           capture_output=True, text=True, env=env, timeout=60, check=False)
     assert proc.returncode == EXIT_UNREACHABLE and strict_loads(proc.stdout)["error"] == "unreachable"
+
+
+def test_path_batch_in_worker_processes_prints_the_same_lines():
+    """``--workers 2`` on a batch large enough for worker processes (2 tasks of PROCESS_CHUNK lines)."""
+    from ccc_planner.batch import PROCESS_CHUNK
+
+    rng = __import__("numpy").random.default_rng(21)
+    lines = []
+    for i in range(2 * PROCESS_CHUNK + 5):
+        a = [*rng.uniform(-10, 10, 2).tolist(), float(rng.uniform(-math.pi, math.pi))]
+        b = [*rng.uniform(-10, 10, 2).tolist(), float(rng.uniform(-math.pi, math.pi))]
+        lines.append({"id": i, "start": a, "goal": b, "r_min": float(rng.uniform(0.5, 3)),
+                      "length": float(rng.uniform(0, 40))})  # some below l_m or in a gap: refused
+    lines[7] = "not json"
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")])}
+    outputs = []
+    for workers in ("1", "2"):
+        proc = subprocess.run([sys.executable, "-m", "ccc_planner.cli", "path", "--batch", "--workers", workers],
+                              input=_batch_input(lines), capture_output=True, text=True, env=env, timeout=120,
+                              check=False)
+        assert proc.returncode == 0 and "worker processes failed" not in proc.stderr, proc.stderr
+        outputs.append(proc.stdout.splitlines())
+    assert len(outputs[0]) == len(lines) and outputs[1] == outputs[0]
+    results = [strict_loads(line) for line in outputs[0]]
+    assert 0 < sum(r["ok"] for r in results) < len(lines) - 1 and results[7]["error"] == "invalid_input"
+
+
+@pytest.mark.parametrize("workers", ["0", "two"])
+def test_bad_worker_count_is_a_usage_error(workers, capsys):
+    code, out = run(["path", "--batch", "--workers", workers], "")
+    assert code == 2 and out == "" and "--workers" in capsys.readouterr().err
