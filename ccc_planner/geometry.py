@@ -15,7 +15,6 @@ Conventions (Definition of the signed radius, paper Definition 2):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
@@ -124,9 +123,9 @@ def nonnegative_finite(value: object, name: str) -> float:
     return v
 
 
-@dataclass(frozen=True)
-class Segment:
-    """One arc or straight piece of a path.
+class Segment(NamedTuple):
+    """One arc or straight piece of a path (immutable; a named tuple: built several times faster than
+    a frozen dataclass, and a batch builds three per path).
 
     Attributes:
         signed_radius: metres; > 0 left turn, < 0 right turn, ``None`` straight.
@@ -182,9 +181,8 @@ def straight_segment(start: Pose, length: float) -> Segment:
     return Segment(None, None, start, probe.pose_at(length), 0.0, length)
 
 
-@dataclass(frozen=True)
-class Trajectory:
-    """A planned path: at most three G1-joined segments.
+class Trajectory(NamedTuple):
+    """A planned path: at most three G1-joined segments (immutable; a named tuple, like :class:`Segment`).
 
     Attributes:
         word: letters of the non-empty segments, e.g. ``"LRL"``, ``"RSL"``,
@@ -213,7 +211,7 @@ class Trajectory:
     r2: float
     r3: float
     k: float
-    changeover_points: tuple[tuple[float, float], ...] = field(default=())
+    changeover_points: tuple[tuple[float, float], ...] = ()
 
     @property
     def end_pose(self) -> Pose:

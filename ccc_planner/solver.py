@@ -23,7 +23,6 @@ acceleration), tie-break smallest curvature jump.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Sequence
 from typing import NamedTuple
@@ -96,9 +95,11 @@ def _near_pole_points(g: FamilyGeometry, r_min: np.ndarray) -> np.ndarray:
 def _cut_points(g: FamilyGeometry, r_min: np.ndarray, grid: int, near_poles: bool = False) -> np.ndarray:
     """Sorted k (F, P) cutting each family's k-circle into continuous pieces."""
     n = g.r1.shape[0]
+    straight_k = np.array([-HALF_PI, HALF_PI, 1.5 * math.pi])
     base = np.linspace(-HALF_PI, 1.5 * math.pi, grid + 1)
+    base = base[~np.isin(base, straight_k)]  # the straight limits are cut points below (no duplicates)
     k_a, k_b = jump_parameters(g)
-    straights = np.broadcast_to(np.array([-HALF_PI, HALF_PI, 1.5 * math.pi]), (n, 3))
+    straights = np.broadcast_to(straight_k, (n, 3))
     parts = [k_a[:, None], k_b[:, None], curvature_limit_parameters(g, r_min), straights]
     if near_poles:
         parts.append(_near_pole_points(g, r_min))
@@ -196,7 +197,7 @@ def _loop_flags(g: FamilyGeometry, mid: np.ndarray, phi1: np.ndarray, phi3: np.n
     return loop1, loop3
 
 
-def _subdivide(g: FamilyGeometry, pole, lo, hi, f_lo, f_hi, loop1, loop3, target, parts: int = 16):
+def _subdivide(g: FamilyGeometry, pole, lo, hi, f_lo, f_hi, loop1, loop3, target, parts: int = 8):
     """Split brackets (offsets from ``pole``) into ``parts``; keep every sub-bracket with a sign change."""
     t = np.linspace(0.0, 1.0, parts + 1)[1:-1]
     off = lo[:, None] + (hi - lo)[:, None] * t
@@ -475,7 +476,7 @@ def _checked_reachability(start: Pose, goal: Pose, length: float, r_min: float
 
 
 def _as_desired(path: Trajectory, desired_length: float) -> Trajectory:
-    return path if path.desired_length == desired_length else dataclasses.replace(path, desired_length=desired_length)
+    return path if path.desired_length == desired_length else path._replace(desired_length=desired_length)
 
 
 def _terminal_families(starts: np.ndarray, goals: np.ndarray, r_mins: np.ndarray) -> FamilyGeometry:
@@ -624,7 +625,7 @@ def _nearly_coincident_paths(start: Pose, goal: Pose, length: float, r_min: floa
     aligned = abs(math.remainder(goal.theta - start.theta, TWO_PI)) <= 5 * LENGTH_TOL * scale / r_min
     if not (close and aligned) or 0.0 < length < TWO_PI * r_min * (1 - LENGTH_TOL):
         return []
-    return [dataclasses.replace(p, goal=goal) for p in _coincident_paths(start, length, r_min)]
+    return [p._replace(goal=goal) for p in _coincident_paths(start, length, r_min)]
 
 
 def _paper_candidates(start: Pose, goal: Pose, length: float, r_min: float) -> list[Trajectory]:

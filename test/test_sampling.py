@@ -137,7 +137,8 @@ def test_arrival_times():
     traj = planned(EX1_A, ORIGIN, 7.0)
     smp = sample_trajectory(traj, 0.5)
     t = arrival_times(smp, 2.0, t0=10.0)
-    assert t[0] == 10.0 and t[-1] == pytest.approx(13.5, abs=1e-12)
+    assert t[0] == 10.0 and t[-1] == pytest.approx(10.0 + traj.length / 2.0, abs=1e-12)
+    assert t[-1] == pytest.approx(13.5, rel=1e-10)  # the path is 7 m to the planner's length tolerance
     assert np.allclose(t, 10.0 + smp.s / 2.0)
     for bad in (0.0, -1.0, math.nan):
         with pytest.raises(InvalidInputError):
