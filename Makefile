@@ -19,6 +19,10 @@ PYTEST_ARGS ?=
 
 # set-up writes nothing outside this folder: pip's download/wheel cache lives here too
 export PIP_CACHE_DIR ?= $(CURDIR)/.cache/pip
+# and so do temporary files (pip's build dirs, pytest's tmp_path, node logs, the sockets of
+# plan_batch's worker processes): TMPDIR inside the checkout (hidden, so colcon does not look in it)
+export TMPDIR := $(CURDIR)/.cache/tmp
+$(shell mkdir -p "$(TMPDIR)")
 export PIP_DISABLE_PIP_VERSION_CHECK := 1
 
 VENV_STAMP := $(VENV)/.ccc-setup-stamp

@@ -54,7 +54,8 @@ class NodeProcess:
     """``ccc_planner_node`` as a child process in namespace ``namespace`` on ROS domain ``domain_id``.
 
     ``params`` become ``-p name:=value``; ``/diagnostics`` is remapped to ``<namespace>/diagnostics`` so a test
-    sees only this node's statuses. stdout/stderr go to a temporary log file (``log_text()``).
+    sees only this node's statuses. stdout/stderr go to a temporary log file (``log_text()``), removed by
+    ``stop()``.
     """
 
     def __init__(self, namespace: str, domain_id: int, params: dict[str, Any] | None = None) -> None:
@@ -65,7 +66,8 @@ class NodeProcess:
         for name, value in (params or {}).items():
             cmd += ["-p", f"{name}:={_number_text(value)}"]
         env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), PYTHONUNBUFFERED="1")
-        self._log = tempfile.NamedTemporaryFile("w+", prefix="ccc_node_", suffix=".log", delete=False)  # noqa: SIM115
+        # removed when stop() closes it (read while the node runs, by name: log_text())
+        self._log = tempfile.NamedTemporaryFile("w+", prefix="ccc_node_", suffix=".log")  # noqa: SIM115
         self.proc = subprocess.Popen(cmd, env=env, stdout=self._log, stderr=subprocess.STDOUT)
         self.pid = self.proc.pid
         self.fqn = f"{namespace}/ccc_planner"

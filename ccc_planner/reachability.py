@@ -34,7 +34,9 @@ round-off land in the larger, gap-free set.
 
 from __future__ import annotations
 
+import functools
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -134,17 +136,33 @@ def reachable_lengths(start: Pose, goal: Pose, r_min: float = 1.0) -> Reachabili
     return _reachable_lengths(start, goal, r_min)[0]
 
 
+#: Pairs whose reachable sets are kept (least recently used out): a node replanning one start and goal for
+#: new desired lengths (arrival times) computes the set once (about 0.4 ms of a 2 ms plan).
+REACHABILITY_CACHE_SIZE = 64
+
+
 def _reachable_lengths(start: Pose, goal: Pose, r_min: float
-                       ) -> tuple[Reachability, np.ndarray, list[DubinsPath]]:
+                       ) -> tuple[Reachability, np.ndarray, tuple[DubinsPath, ...]]:
     """:func:`reachable_lengths` of validated input, with the Dubins candidates it computed on the way:
-    the vectorised pieces ``(8, 3, 1)`` and the scalar :func:`dubins_candidates` list."""
+    the vectorised pieces ``(8, 3, 1)`` (read-only) and the scalar :func:`dubins_candidates`.
+
+    Cached per exact input (signs of zeros included: ``-0.0 == 0.0`` but may round differently)."""
+    signs = tuple(math.copysign(1.0, v) for v in (*start, *goal))
+    return _cached_reachable_lengths(tuple(start), tuple(goal), r_min, signs)
+
+
+@functools.lru_cache(maxsize=REACHABILITY_CACHE_SIZE)
+def _cached_reachable_lengths(start: tuple, goal: tuple, r_min: float, signs: tuple
+                              ) -> tuple[Reachability, np.ndarray, tuple[DubinsPath, ...]]:
+    start, goal = Pose(*start), Pose(*goal)
     reach, pieces = reachable_intervals_and_pieces(np.array([start]), np.array([goal]), r_min)
-    candidates = dubins_candidates(start, goal, r_min)
+    pieces.setflags(write=False)  # shared by every caller of the cache
+    candidates = tuple(dubins_candidates(start, goal, r_min))
     return _reachability_of(start, goal, r_min, reach, candidates), pieces, candidates
 
 
 def _reachability_of(start: Pose, goal: Pose, r_min: float, v: ReachableIntervals,
-                     candidates: list[DubinsPath]) -> Reachability:
+                     candidates: Sequence[DubinsPath]) -> Reachability:
     name = CANDIDATE_NAMES[int(v.shortest_index[0])]
     word, _, variant = name.partition("_")
     shortest = next(c for c in candidates if c.word == word and c.variant == variant)

@@ -250,9 +250,11 @@ def _solve_families(g: FamilyGeometry, target: np.ndarray, r_min: np.ndarray, ft
     loop1, loop3 = _loop_flags(gg, mid, phi1, phi3)
     f_lo = _end_lengths(length[:, :-1], phi1[:, :-1], phi3[:, :-1], gg, loop1, loop3) - tgt
     f_hi = _end_lengths(length[:, 1:], phi1[:, 1:], phi3[:, 1:], gg, loop1, loop3) - tgt
-    fam = np.broadcast_to(np.arange(g.r1.shape[0])[:, None], lo.shape)
-    found = [_keep_good(gg, rm, tol, tgt, ok & (np.abs(f) <= tol), fam, pole, off, loop1, loop3)
-             for off, f in ((off_lo, f_lo), (off_hi, f_hi))]  # (Solutions, FamilyMember) pairs
+    # exact matches at interval ends, one evaluation for both ends: every low end, then every high end
+    end, row, col = np.nonzero(np.stack([np.abs(f_lo) <= tol, np.abs(f_hi) <= tol]) & ok)
+    found = [] if row.size == 0 else [  # (Solutions, FamilyMember) pairs
+        _keep_good(_take2(gg, (row,)), row, pole[row, col], np.stack([off_lo, off_hi])[end, row, col],
+                   loop1[row, col], loop3[row, col], target[row], r_min[row], ftol[row])]
     # poles: a straight middle running backwards makes l infinite at k = +-pi/2
     pole_hi = ok & np.isinf(f_hi) & np.isfinite(f_lo) & (f_lo < 0)
     pole_lo = ok & np.isinf(f_lo) & np.isfinite(f_hi) & (f_hi < 0)
@@ -272,10 +274,8 @@ def _solve_families(g: FamilyGeometry, target: np.ndarray, r_min: np.ndarray, ft
         row, a, b, fa, fb = _subdivide(sub, pb, off_lo[idx], off_hi[idx], f_lo[idx], f_hi[idx], l1b, l3b, tb)
         sub = sub.take(row)
         off, m = _regula_falsi(sub, pb[row], a, b, fa, fb, l1b[row], l3b[row], tb[row], tol[idx[0], 0][row])
-        every = np.ones((row.size, 1), dtype=bool)
-        found.append(_keep_good(_expand(sub), rm[idx[0]][row], tol[idx[0]][row], tb[row][:, None], every,
-                                idx[0][row][:, None], pb[row][:, None], off[:, None], l1b[row][:, None],
-                                l3b[row][:, None], m))
+        fam = idx[0][row]
+        found.append(_keep_good(sub, fam, pb[row], off, l1b[row], l3b[row], tb[row], r_min[fam], ftol[fam], m))
     found = [f for f in found if f is not None]
     if not found:
         empty = Solutions(*(np.empty(0, dtype=d) for d in (int, float, float, bool, bool)))
@@ -299,24 +299,18 @@ def _broadcast_float(value, shape: tuple) -> np.ndarray:
     return value if value.shape == shape else np.broadcast_to(value, shape)
 
 
-def _keep_good(gg, rm, tol, tgt, hit, fam, pole, off, loop1, loop3, m: FamilyMember | None = None
+def _keep_good(sub: FamilyGeometry, fam, pole, off, loop1, loop3, target, r_min, ftol, m: FamilyMember | None = None
                ) -> tuple[Solutions, FamilyMember] | None:
-    """The ``hit`` entries that are true solutions: length within tol, |r2| >= r_min, well formed
-    (``None`` if there are none), with their evaluated members (``m``: the members at the ``hit``
-    entries, if the caller has evaluated them already)."""
-    rows = np.nonzero(hit)
-    if rows[0].size == 0:
-        return None
-    sub = _take2(gg, rows)
+    """The candidate members (1-D: families ``sub``, indices ``fam``, k = ``pole + off``) that are true
+    solutions: length within ``ftol`` of ``target`` (metres), |r2| >= ``r_min``, well formed (``None`` if
+    there are none), with their evaluated members (``m``: the candidates evaluated already, if so)."""
     if m is None:
-        m = evaluate(sub, pole[hit], loop1[hit], loop3[hit], off[hit])
-    ftol = tol[rows[0], 0]
-    good = (np.abs(m.length - tgt[rows[0], 0]) <= ftol) & _valid(m, sub, rm[rows[0], 0], 1e-9)
-    good &= _well_formed(m, sub, ftol)
+        m = evaluate(sub, pole, loop1, loop3, off)
+    good = (np.abs(m.length - target) <= ftol) & _valid(m, sub, r_min, 1e-9) & _well_formed(m, sub, ftol)
     if not good.any():
         return None
     m = FamilyMember(*(_at_mask(getattr(m, f), good) for f in m.__dataclass_fields__))
-    return Solutions(fam[hit][good], pole[hit][good], off[hit][good], loop1[hit][good], loop3[hit][good]), m
+    return Solutions(fam[good], pole[good], off[good], loop1[good], loop3[good]), m
 
 
 def _expand(g: FamilyGeometry) -> FamilyGeometry:
@@ -358,7 +352,7 @@ def _member_trajectories(g: FamilyGeometry, m: FamilyMember, index: np.ndarray, 
 
 
 def _dubins_paths(start: Pose, goal: Pose, length: float, r_min: float,
-                  candidates: list[DubinsPath] | None = None) -> list[Trajectory]:
+                  candidates: Sequence[DubinsPath] | None = None) -> list[Trajectory]:
     """Dubins candidates (members of the r_min families) whose length matches exactly.
 
     ``candidates``: ``dubins_candidates(start, goal, r_min)`` if the caller has it already."""
@@ -379,7 +373,7 @@ def _with_full_loop(path: Trajectory, at_start: bool, signed_radius: float, desi
 
 
 def _looped_dubins_paths(start: Pose, goal: Pose, length: float, r_min: float,
-                         candidates: list[DubinsPath]) -> list[Trajectory]:
+                         candidates: Sequence[DubinsPath]) -> list[Trajectory]:
     """Dubins paths of at most two pieces plus one full loop of radius r_min at an end.
 
     Length ``l + 2 pi r_min``: Chen's ``l_m + 2 pi r_min`` bound is attained this way
@@ -464,7 +458,7 @@ def member_keys(g: FamilyGeometry, m: FamilyMember) -> tuple[np.ndarray, np.ndar
 
 
 def _checked_reachability(start: Pose, goal: Pose, length: float, r_min: float
-                          ) -> tuple[Reachability, float, np.ndarray, list[DubinsPath]]:
+                          ) -> tuple[Reachability, float, np.ndarray, Sequence[DubinsPath]]:
     """The reachable set, the length to plan (metres: ``length`` itself, or the nearest reachable
     length when ``length`` lies within the acceptance tolerance outside the set), and the Dubins
     candidates the set was computed from (vectorised pieces (8, 3, 1) and the scalar list, so the
@@ -545,7 +539,7 @@ def build_choices(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_
 
 
 def _paper_choice(start: Pose, goal: Pose, length: float, r_min: float, family_best: Trajectory | None,
-                  candidates: list[DubinsPath] | None = None):
+                  candidates: Sequence[DubinsPath] | None = None):
     """Pick between the best family member and exactly matching Dubins paths (ties: family)."""
     pool = [] if family_best is None else [family_best]
     pool += _dubins_paths(start, goal, length, r_min, candidates)
@@ -568,7 +562,7 @@ def _dubins_length_match(starts, goals, lengths, r_mins, pieces: np.ndarray | No
 
 
 def solve_queries(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_mins: np.ndarray,
-                  pieces: np.ndarray | None = None, candidates: Sequence[list[DubinsPath]] | None = None
+                  pieces: np.ndarray | None = None, candidates: Sequence[Sequence[DubinsPath]] | None = None
                   ) -> list[Trajectory | None]:
     """Paper-objective paths for N validated, reachable queries (``None`` where none found).
 
@@ -579,7 +573,7 @@ def solve_queries(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_
 
 
 def choose_paths(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_mins: np.ndarray,
-                 pieces: np.ndarray | None = None, candidates: Sequence[list[DubinsPath]] | None = None,
+                 pieces: np.ndarray | None = None, candidates: Sequence[Sequence[DubinsPath]] | None = None,
                  build: bool = True) -> list[Trajectory | MemberChoice | None]:
     """:func:`solve_queries`; with ``build=False`` a query whose best path is a plain family member
     gets its :class:`MemberChoice` instead (for :func:`build_choices`), the other queries their paths."""

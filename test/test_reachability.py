@@ -14,6 +14,7 @@ from validator import assert_valid_path
 
 from ccc_planner.dubins import dubins_candidates, shortest_path
 from ccc_planner.errors import InvalidInputError
+from ccc_planner.geometry import Pose
 from ccc_planner.reachability import (
     CLASS_NAMES,
     SET_NAMES,
@@ -376,3 +377,21 @@ def test_goal_a_nanoradian_off_the_start_circle_keeps_the_gap():
         plan(start, goal, 2.7668461749844324, r)
     for length in (reach.l_m, reach.l2, 20.0):
         assert_valid_path(plan(start, goal, length, r), start, goal, length, r)
+
+
+def test_the_cached_reachable_set_is_the_computed_one():
+    """The per-pair cache: the same answer as a fresh computation, keyed by the exact input (signed zeros
+    apart), with its shared pieces read-only."""
+    from ccc_planner import reachability
+
+    reachability._cached_reachable_lengths.cache_clear()
+    a, b = Pose(-3.0, 1.0, math.pi / 4), Pose(0.0, 0.0, 0.0)
+    first = reachability._reachable_lengths(a, b, 1.0)
+    again = reachability._reachable_lengths(Pose(-3.0, 1.0, math.pi / 4), Pose(0.0, 0.0, 0.0), 1.0)
+    assert again[0] is first[0] and reachability._cached_reachable_lengths.cache_info().hits == 1
+    fresh = reachability._cached_reachable_lengths.__wrapped__(tuple(a), tuple(b), 1.0, (1.0,) * 6)
+    assert fresh[0] == first[0] and np.array_equal(fresh[1], first[1], equal_nan=True) and fresh[2] == first[2]
+    assert not first[1].flags.writeable
+    reachability._reachable_lengths(a, Pose(0.0, 0.0, -0.0), 1.0)
+    assert reachability._cached_reachable_lengths.cache_info().misses == 2  # -0.0 is a pair of its own
+    assert reachable_lengths(a, b, 2.0).r_min == 2.0
