@@ -29,8 +29,8 @@ from contextlib import contextmanager
 import numpy as np
 
 from .errors import CCCPlannerError, InvalidInputError, PlanningFailure, UnreachableLengthError
-from .geometry import Trajectory
-from .reachability import intervals_contain, length_intervals, reachable_intervals_and_pieces, snap_length
+from .geometry import TWO_PI, Trajectory
+from .reachability import length_intervals, reachable_intervals_and_pieces
 from .solver import MemberChoice, _as_desired, _validate, build_choices, choose_paths, plan, problem_scale
 
 BatchResult = Trajectory | CCCPlannerError
@@ -140,18 +140,12 @@ def _solve_here(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_mi
     the :class:`MemberChoice` of queries whose path is a plain family member) and errors."""
     results: list[BatchResult | MemberChoice | None] = [None] * len(lengths)
     reach, pieces = reachable_intervals_and_pieces(starts, goals, r_mins)
-    keep = []
-    targets = lengths.copy()
-    columns = zip(reach.l_m.tolist(), reach.l1.tolist(), reach.l2.tolist(), reach.has_gap.tolist(),
-                  (reach.class_code == 0).tolist(), lengths.tolist(), r_mins.tolist())
-    for j, (l_m, l1, l2, has_gap, coincident, length, r_min) in enumerate(columns):
-        intervals = length_intervals(l_m, l1, l2, has_gap, coincident, r_min)
-        if intervals_contain(intervals, length, r_min):
-            keep.append(j)
-            targets[j] = snap_length(intervals, length)
-        else:
-            results[j] = UnreachableLengthError(length, intervals)
-    keep_arr = np.array(keep, dtype=int)
+    inside, targets = _contained_and_snapped(reach, lengths, r_mins)
+    for j in np.flatnonzero(~inside).tolist():
+        intervals = length_intervals(float(reach.l_m[j]), float(reach.l1[j]), float(reach.l2[j]),
+                                     bool(reach.has_gap[j]), bool(reach.class_code[j] == 0), float(r_mins[j]))
+        results[j] = UnreachableLengthError(float(lengths[j]), intervals)
+    keep_arr = np.flatnonzero(inside)
     for lo in range(0, keep_arr.size, CHUNK):  # per-query independent: chunks keep the arrays in cache
         part = keep_arr[lo:lo + CHUNK]
         paths = choose_paths(starts[part], goals[part], targets[part], r_mins[part], pieces[:, :, part], build=build)
@@ -166,6 +160,23 @@ def _solve_here(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_mi
             else:
                 results[j] = path  # a MemberChoice, built by the caller
     return results  # type: ignore[return-value]
+
+
+def _contained_and_snapped(reach, lengths: np.ndarray, r_mins: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Vectorised :func:`intervals_contain` and :func:`snap_length` of every query's
+    :func:`length_intervals` (the same operations, so the same decisions and lengths, metres)."""
+    l_m, coincident = reach.l_m, reach.class_code == 0
+    with np.errstate(invalid="ignore"):  # l1, l2 are nan where there is no gap
+        upper = np.where(coincident, l_m, np.maximum(reach.l1, l_m))
+        two = reach.has_gap & (coincident | (upper < reach.l2))  # [l_m, upper] u [lower, inf), else [l_m, inf)
+    upper = np.where(two, upper, np.inf)
+    lower = np.where(coincident, TWO_PI * r_mins, reach.l2)
+    eps = 1e-9 * np.maximum(np.maximum(1.0, lengths), r_mins)  # intervals_contain's default tolerance
+    inside = ((l_m - eps <= lengths) & (lengths <= upper + eps)) | (two & (lower - eps <= lengths))
+    first = np.minimum(np.maximum(lengths, l_m), upper)
+    second = np.maximum(lengths, lower)
+    use_second = two & (np.abs(second - lengths) < np.abs(first - lengths))
+    return inside, np.where(use_second, second, first)
 
 
 def _solve_task(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_mins: np.ndarray) -> list:

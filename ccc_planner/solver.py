@@ -411,6 +411,27 @@ def _coincident_paths(start: Pose, length: float, r_min: float) -> list[Trajecto
     return paths
 
 
+class _LazyPoses:
+    """``Pose`` of row i of a list of (x, y, theta) rows, made when first asked for."""
+
+    def __init__(self, rows: list) -> None:
+        self._rows, self._poses = rows, {}
+
+    def __getitem__(self, i: int) -> Pose:
+        pose = self._poses.get(i)
+        if pose is None:
+            pose = self._poses[i] = Pose(*self._rows[i])
+        return pose
+
+
+def _maybe_coincident(starts: np.ndarray, goals: np.ndarray, r_mins: np.ndarray) -> np.ndarray:
+    """Indices of the queries that :func:`_is_coincident` may accept: a vectorised superset, with
+    tolerances 1000x wider (the heading difference here loses up to an ulp of headings of 2 pi n)."""
+    near = (np.abs(goals[:, :2] - starts[:, :2]).max(axis=1) <= 1e-9 * np.maximum(1.0, r_mins))
+    turn = np.abs(np.remainder(goals[:, 2] - starts[:, 2] + math.pi, TWO_PI) - math.pi)
+    return np.flatnonzero(near & (turn <= 1e-9 + 4e-16 * np.abs(goals[:, 2] - starts[:, 2])))
+
+
 def _is_coincident(start: Pose, goal: Pose, r_min: float) -> bool:
     scale = max(1.0, r_min)
     dth = math.remainder(goal.theta - start.theta, TWO_PI)
@@ -580,15 +601,15 @@ def choose_paths(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_m
     n = len(lengths)
     out: list[Trajectory | MemberChoice | None] = [None] * n
     # the queries as Python floats once (indexing numpy rows one at a time costs more than the checks)
-    poses_a = [Pose(*row) for row in starts.tolist()]
-    poses_b = [Pose(*row) for row in goals.tolist()]
+    start_rows, goal_rows = starts.tolist(), goals.tolist()
     length_list, r_list = lengths.tolist(), r_mins.tolist()
-    coincident = [_is_coincident(poses_a[i], poses_b[i], r_list[i]) for i in range(n)]
-    regular = np.array([i for i in range(n) if not coincident[i]], dtype=int)
-    for i in range(n):
-        if coincident[i]:
+    poses_a, poses_b = _LazyPoses(start_rows), _LazyPoses(goal_rows)
+    coincident = set()
+    for i in _maybe_coincident(starts, goals, r_mins).tolist():  # the exact test on the few candidates
+        if _is_coincident(poses_a[i], poses_b[i], r_list[i]):
+            coincident.add(i)
             out[i] = min(_coincident_paths(poses_a[i], length_list[i], r_list[i]), key=_paper_key)
-    todo = regular
+    todo = np.array([i for i in range(n) if i not in coincident], dtype=int) if coincident else np.arange(n)
     dubins_match = _dubins_length_match(starts, goals, lengths, r_mins, pieces)
     matches = dubins_match.tolist()
     for grid in (GRID_POINTS, FINE_GRID_POINTS):

@@ -10,13 +10,24 @@ from concurrent.futures.process import BrokenProcessPool
 
 import numpy as np
 import pytest
+from cases import N_UNIFORMS, PAIR_KINDS, pick_length
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from test_solver import EX1_A, ORIGIN, _random_request
 from validator import assert_valid_path
 
 from ccc_planner import batch
 from ccc_planner.batch import plan_batch
 from ccc_planner.errors import InvalidInputError, PlanningFailure, UnreachableLengthError
-from ccc_planner.geometry import Trajectory
+from ccc_planner.geometry import Pose, Trajectory
+from ccc_planner.reachability import (
+    intervals_contain,
+    length_intervals,
+    reachable_intervals,
+    reachable_lengths,
+    snap_length,
+)
+from ccc_planner.solver import _is_coincident, _maybe_coincident
 
 
 def _requests() -> list[dict]:
@@ -89,3 +100,42 @@ def test_small_batches_stay_in_this_process(monkeypatch):
 def test_errors_survive_pickling(error):
     back = pickle.loads(pickle.dumps(error))
     assert type(back) is type(error) and str(back) == str(error) and vars(back) == vars(error)
+
+
+LENGTH_MODES = ("l_m", "l_m_m", "l_m_p", "interior", "l1_m", "l1", "l1_p", "gap", "l2_m", "l2", "l2_p", "below",
+                "zero", "huge")
+
+
+@settings(derandomize=True, deadline=None, max_examples=60, database=None)
+@given(kind=st.sampled_from(tuple(PAIR_KINDS)), u=st.lists(st.floats(0.0, 1.0), min_size=N_UNIFORMS,
+                                                            max_size=N_UNIFORMS))
+def test_vectorised_length_checks_are_the_scalar_ones(kind, u):
+    """The batch's vectorised reachable-length test and snapping give exactly what ``length_intervals``,
+    ``intervals_contain`` and ``snap_length`` give, at every boundary of the set (within and beyond the
+    acceptance tolerance); its coincidence prefilter keeps every pair ``_is_coincident`` accepts."""
+    start, goal, r = PAIR_KINDS[kind](list(u))
+    reach = reachable_lengths(start, goal, r)
+    lengths = [pick_length(reach, mode, u[7]) for mode in LENGTH_MODES]
+    lengths += [reach.l_m + f * 1e-9 * max(1.0, reach.l_m, r) for f in (-1.5, -1.0, -0.5, 0.5)]
+    n = len(lengths)
+    starts, goals, r_mins = np.array([start] * n, dtype=float), np.array([goal] * n, dtype=float), np.full(n, r)
+    vec = reachable_intervals(starts, goals, r_mins)
+    inside, targets = batch._contained_and_snapped(vec, np.array(lengths), r_mins)
+    for j, length in enumerate(lengths):
+        intervals = length_intervals(float(vec.l_m[j]), float(vec.l1[j]), float(vec.l2[j]), bool(vec.has_gap[j]),
+                                     bool(vec.class_code[j] == 0), r)
+        assert bool(inside[j]) == intervals_contain(intervals, length, r), (length, intervals)
+        if inside[j]:
+            assert float(targets[j]) == snap_length(intervals, length), (length, intervals)
+    if _is_coincident(Pose(*start), Pose(*goal), r):
+        assert _maybe_coincident(starts[:1], goals[:1], r_mins[:1]).tolist() == [0]
+
+
+@pytest.mark.parametrize(("turns", "offset"), [(0, 0.0), (0, 3e-13), (1, -9e-13), (-3, 3e-13), (1000, 0.0),
+                                               (-1000, 0.0)])
+def test_coincidence_prefilter_keeps_coincident_pairs(turns, offset):
+    start = Pose(2.5, -1.0, 0.3)
+    goal = Pose(2.5 + offset, -1.0, 0.3 + 2 * math.pi * turns + offset)
+    assert _is_coincident(start, goal, 1.0)
+    starts, goals = np.array([start, start]), np.array([goal, (9.0, 9.0, 0.3)])
+    assert _maybe_coincident(starts, goals, np.ones(2)).tolist() == [0]
