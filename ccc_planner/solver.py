@@ -142,7 +142,14 @@ def _regula_falsi(g: FamilyGeometry, pole, a, b, fa, fb, loop1, loop3, target, f
     """Vectorised regula falsi with the Anderson-Bjoerck weighting on offsets from ``pole``, bisecting
     when a secant step leaves the bracket and every 8th step.
 
-    Returns the offsets and the members evaluated there (the last evaluation is at the returned offsets)."""
+    Returns the offsets and the members evaluated there (the last evaluation is at the returned offsets).
+
+    A bracket that ends at the straight-line limit (offset 0) is searched in the signed square of the
+    offset: the straight is a stationary point of l (l ~ l0 + c offset^2 there), where a secant in the
+    offset itself creeps along the flat side (up to 13 steps instead of 3-4).
+    """
+    square = (a == 0.0) | (b == 0.0)
+    a, b = np.where(square, a * np.abs(a), a), np.where(square, b * np.abs(b), b)
     c = 0.5 * (a + b)
     done = np.zeros(a.shape, dtype=bool)
     for it in range(200):
@@ -151,7 +158,8 @@ def _regula_falsi(g: FamilyGeometry, pole, a, b, fa, fb, loop1, loop3, target, f
             rf = np.where(denom != 0, (a * fb - b * fa) / np.where(denom != 0, denom, 1.0), 0.5 * (a + b))
         bad = ~((rf > np.minimum(a, b)) & (rf < np.maximum(a, b))) | (it % 8 == 7)
         c = np.where(done, c, np.where(bad, 0.5 * (a + b), rf))
-        m = evaluate(g, pole, loop1, loop3, c)
+        offset = np.where(square, np.copysign(np.sqrt(np.abs(c)), c), c)
+        m = evaluate(g, pole, loop1, loop3, offset)
         fc = m.length - target
         done = done | (np.abs(fc) <= ftol) | (np.abs(b - a) <= np.maximum(4e-16 * np.abs(c), 1e-300))
         if done.all():
@@ -164,7 +172,7 @@ def _regula_falsi(g: FamilyGeometry, pole, a, b, fa, fb, loop1, loop3, target, f
         live = ~done
         a, fa = np.where(live & cross, b, a), np.where(live, np.where(cross, fb, fa * weight), fa)
         b, fb = np.where(live, c, b), np.where(live, fc, fb)
-    return c, m
+    return offset, m
 
 
 def _end_lengths(length, phi1, phi3, g: FamilyGeometry, loop1: np.ndarray, loop3: np.ndarray) -> np.ndarray:
