@@ -316,6 +316,9 @@ def reachable_intervals_and_pieces(starts: object, goals: object, r_min: object 
     in_o = sets.any(axis=1)
     in_oc = csc & ~in_o & ~coincident
     class_code = np.where(coincident, 0, np.where(~csc, 1, np.where(in_o, 2, 3)))
+    if not (in_oc | coincident).any():  # no pair has a gap: l1 and l2 do not apply (nan below anyway)
+        nan = np.full(n, np.nan)
+        return ReachableIntervals(l_m, nan, nan.copy(), np.zeros(n, dtype=bool), class_code, sets, index), pieces
 
     short_rows = [CANDIDATE_NAMES.index("LRL_short"), CANDIDATE_NAMES.index("RLR_short")]
     long_rows = [CANDIDATE_NAMES.index("LRL_long"), CANDIDATE_NAMES.index("RLR_long")]
