@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -112,15 +113,35 @@ class FamilyGeometry:
     b_bar: np.ndarray
     c_bar: np.ndarray
     psi: np.ndarray
-    exists: np.ndarray
     cos_alpha: np.ndarray
     sin_alpha: np.ndarray
     cos_beta: np.ndarray
     sin_beta: np.ndarray
+    exists: np.ndarray
 
-    def take(self, index: np.ndarray) -> FamilyGeometry:
-        """The families at ``index`` (fancy indexing on every field)."""
-        return FamilyGeometry(**{f: getattr(self, f)[index] for f in self.__dataclass_fields__})
+    @cached_property
+    def _stacked(self) -> np.ndarray:
+        """Every field but ``exists`` as one array (22, ...): selecting families is then one indexing
+        operation instead of 22 (a solve selects families about five times)."""
+        return np.stack([getattr(self, f) for f in _FLOAT_FIELDS])
+
+    @classmethod
+    def _of_stacked(cls, stacked: np.ndarray, exists: np.ndarray) -> FamilyGeometry:
+        g = cls(*stacked, exists)
+        g.__dict__["_stacked"] = stacked  # the fields are its rows
+        return g
+
+    def take(self, index) -> FamilyGeometry:
+        """The families at ``index`` (any numpy index of the fields; a tuple indexes several axes)."""
+        key = index if isinstance(index, tuple) else (index,)
+        return FamilyGeometry._of_stacked(self._stacked[(slice(None), *key)], self.exists[key])
+
+    def expanded(self) -> FamilyGeometry:
+        """Every field with a trailing axis, so parameters k of shape (F, P) broadcast against it."""
+        return FamilyGeometry._of_stacked(self._stacked[:, :, None], self.exists[:, None])
+
+
+_FLOAT_FIELDS = tuple(f for f in FamilyGeometry.__dataclass_fields__ if f != "exists")
 
 
 def family_geometry(start: np.ndarray, goal: np.ndarray, r1: np.ndarray, r3: np.ndarray) -> FamilyGeometry:
@@ -159,7 +180,7 @@ def family_geometry(start: np.ndarray, goal: np.ndarray, r1: np.ndarray, r3: np.
     nx, ny = np.where(dist > 0, dx / safe, 1.0), np.where(dist > 0, dy / safe, 0.0)
     psi = np.where(r1 != r3, -np.sign(r1 - r3), -np.sign(r1))
     return FamilyGeometry(ax, ay, alpha, bx, by, beta, r1, r3, o1x, o1y, o3x, o3y, nx, ny,
-                          a_bar, b_bar, c_bar, psi, exists, cos_alpha, sin_alpha, cos_beta, sin_beta)
+                          a_bar, b_bar, c_bar, psi, cos_alpha, sin_alpha, cos_beta, sin_beta, exists)
 
 
 def _unsigned_from_half_turn(angle: np.ndarray) -> np.ndarray:

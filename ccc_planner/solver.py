@@ -323,12 +323,12 @@ def _keep_good(sub: FamilyGeometry, fam, pole, off, loop1, loop3, target, r_min,
 
 def _expand(g: FamilyGeometry) -> FamilyGeometry:
     """Add a trailing axis to every field so k of shape (F, P) broadcasts."""
-    return FamilyGeometry(**{f: getattr(g, f)[:, None] for f in g.__dataclass_fields__})
+    return g.expanded()
 
 
 def _take2(g: FamilyGeometry, idx) -> FamilyGeometry:
     """Fields of an expanded geometry at 2-D index ``idx`` (row indices only matter)."""
-    return FamilyGeometry(**{f: getattr(g, f)[idx[0], 0] for f in g.__dataclass_fields__})
+    return g.take((idx[0], 0))
 
 
 # ---------------------------------------------------------------------------
