@@ -23,6 +23,7 @@ acceleration), tie-break smallest curvature jump.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from typing import NamedTuple
@@ -95,18 +96,26 @@ def _near_pole_points(g: FamilyGeometry, r_min: np.ndarray) -> np.ndarray:
 def _cut_points(g: FamilyGeometry, r_min: np.ndarray, grid: int, near_poles: bool = False) -> np.ndarray:
     """Sorted k (F, P) cutting each family's k-circle into continuous pieces."""
     n = g.r1.shape[0]
-    straight_k = np.array([-HALF_PI, HALF_PI, 1.5 * math.pi])
-    base = np.linspace(-HALF_PI, 1.5 * math.pi, grid + 1)
-    base = base[~np.isin(base, straight_k)]  # the straight limits are cut points below (no duplicates)
     k_a, k_b = jump_parameters(g)
-    straights = np.broadcast_to(straight_k, (n, 3))
-    parts = [k_a[:, None], k_b[:, None], curvature_limit_parameters(g, r_min), straights]
+    parts = [k_a[:, None], k_b[:, None], curvature_limit_parameters(g, r_min)]
     if near_poles:
         parts.append(_near_pole_points(g, r_min))
     extra = np.concatenate(parts, axis=1)
     extra = np.where(np.isfinite(extra), extra, -HALF_PI)
-    pts = np.concatenate([np.broadcast_to(base, (n, base.size)), extra], axis=1)
+    fixed = _fixed_cut_points(grid)
+    pts = np.concatenate([np.broadcast_to(fixed, (n, fixed.size)), extra], axis=1)
     return np.sort(pts, axis=1)
+
+
+@functools.lru_cache(maxsize=8)
+def _fixed_cut_points(grid: int) -> np.ndarray:
+    """The ``grid`` uniform cut points in [-pi/2, 3pi/2) and the straight limits (radians), read-only."""
+    straight_k = np.array([-HALF_PI, HALF_PI, 1.5 * math.pi])
+    base = np.linspace(-HALF_PI, 1.5 * math.pi, grid + 1)
+    base = base[~np.isin(base, straight_k)]  # the straight limits once (no duplicates)
+    points = np.concatenate([base, straight_k])
+    points.setflags(write=False)
+    return points
 
 
 def _valid(m: FamilyMember, g: FamilyGeometry, r_min: np.ndarray, slack: float) -> np.ndarray:
