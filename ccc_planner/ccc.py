@@ -92,7 +92,9 @@ class FamilyGeometry:
     """Fixed quantities of one family (or a batch of families), all arrays.
 
     Lengths in metres, angles in radians.  ``exists`` is False where the
-    hyperbola does not exist (d(o1, o3) < |r3 - r1|, or o1 = o3).
+    hyperbola does not exist (d(o1, o3) < |r3 - r1|, or o1 = o3).  ``abs_r1`` ..
+    ``psi_b_bar`` are products every evaluation needs (``psi * b_bar``); ``touch`` is the chord
+    (metres) below which c1 = c2 (the Circle-Circle limit).
     """
 
     ax: np.ndarray
@@ -117,6 +119,12 @@ class FamilyGeometry:
     sin_alpha: np.ndarray
     cos_beta: np.ndarray
     sin_beta: np.ndarray
+    abs_r1: np.ndarray
+    abs_r3: np.ndarray
+    sign_r1: np.ndarray
+    sign_r3: np.ndarray
+    psi_b_bar: np.ndarray
+    touch: np.ndarray
     exists: np.ndarray
 
     @cached_property
@@ -179,8 +187,11 @@ def family_geometry(start: np.ndarray, goal: np.ndarray, r1: np.ndarray, r3: np.
     safe = np.where(dist > 0, dist, 1.0)
     nx, ny = np.where(dist > 0, dx / safe, 1.0), np.where(dist > 0, dy / safe, 0.0)
     psi = np.where(r1 != r3, -np.sign(r1 - r3), -np.sign(r1))
+    abs_r1, abs_r3 = np.abs(r1), np.abs(r3)
+    touch = 1e-12 * (1.0 + abs_r1 + abs_r3 + c_bar)
     return FamilyGeometry(ax, ay, alpha, bx, by, beta, r1, r3, o1x, o1y, o3x, o3y, nx, ny,
-                          a_bar, b_bar, c_bar, psi, cos_alpha, sin_alpha, cos_beta, sin_beta, exists)
+                          a_bar, b_bar, c_bar, psi, cos_alpha, sin_alpha, cos_beta, sin_beta,
+                          abs_r1, abs_r3, np.sign(r1), np.sign(r3), psi * b_bar, touch, exists)
 
 
 def _unsigned_from_half_turn(angle: np.ndarray) -> np.ndarray:
@@ -198,19 +209,19 @@ def _terminal_arc_angles(g: FamilyGeometry, w1x, w1y, w3x, w3y) -> tuple[np.ndar
     """
     rel1 = np.arctan2(-(w1x * g.cos_alpha + w1y * g.sin_alpha), w1y * g.cos_alpha - w1x * g.sin_alpha)
     rel3 = np.arctan2(-(w3x * g.cos_beta + w3y * g.sin_beta), w3y * g.cos_beta - w3x * g.sin_beta)
-    return _unsigned_from_half_turn(np.sign(g.r1) * rel1), _unsigned_from_half_turn(-np.sign(g.r3) * rel3)
+    return _unsigned_from_half_turn(g.sign_r1 * rel1), _unsigned_from_half_turn(-g.sign_r3 * rel3)
 
 
 def _asin_over_x(x: np.ndarray, asin_x: np.ndarray | None = None) -> np.ndarray:
-    """asin(x) / x, accurate as x -> 0 (x in [0, 1]); ``asin_x``: ``arcsin(x)`` if already computed.
+    """asin(x) / x, accurate as x -> 0 (x in [0, 1]); ``asin_x``: ``arcsin(x)`` of an ``x`` already in [0, 1].
 
     Below x = 1e-4 the series 1 + x^2 / 6 (the next term, 3 x^4 / 40 < 1e-17, is below half an ulp of
     the sum, so adding it would not change a bit).
     """
-    x = np.minimum(np.maximum(x, 0.0), 1.0)  # np.clip, without its overhead on small arrays
-    small = x < 1e-4
     if asin_x is None:
+        x = np.minimum(np.maximum(x, 0.0), 1.0)  # np.clip, without its overhead on small arrays
         asin_x = np.arcsin(x)
+    small = x < 1e-4
     return np.where(small, 1.0 + x * x / 6.0, asin_x / np.where(small, 1.0, x))
 
 
@@ -269,12 +280,13 @@ def _middle_kappa(g: FamilyGeometry, ck: np.ndarray, den1: np.ndarray) -> np.nda
 def _normals(g: FamilyGeometry, ck: np.ndarray, sk: np.ndarray) -> tuple:
     """n1, n3 (the normals at c1, c2 in the frame of o3 - o1), w1, w3 (the same in the plane) and
     den1 = c_bar + a_bar cos k, from cos k and sin k (see the module docstring)."""
-    ab, bb, cb, psi = g.a_bar, g.b_bar, g.c_bar, g.psi
-    den1 = cb + ab * ck
-    den3 = cb - ab * ck
-    pbs = psi * bb * sk
-    n1x, n1y = psi * (ab + cb * ck) / den1, pbs / den1
-    n3x, n3y = psi * (ab - cb * ck) / den3, pbs / den3
+    ab, cb, psi = g.a_bar, g.c_bar, g.psi
+    abk, cbk = ab * ck, cb * ck
+    den1 = cb + abk
+    den3 = cb - abk
+    pbs = g.psi_b_bar * sk
+    n1x, n1y = psi * (ab + cbk) / den1, pbs / den1
+    n3x, n3y = psi * (ab - cbk) / den3, pbs / den3
     w1x, w1y = g.nx * n1x - g.ny * n1y, g.ny * n1x + g.nx * n1y
     w3x, w3y = g.nx * n3x - g.ny * n3y, g.ny * n3x + g.nx * n3y
     return n1x, n1y, n3x, n3y, w1x, w1y, w3x, w3y, den1
@@ -355,10 +367,9 @@ def _arcs(g: FamilyGeometry, ck, sk, loop1, loop3) -> tuple:
     chl_x = 2.0 * g.c_bar + (g.r1 * n1x - g.r3 * n3x)
     chl_y = g.r1 * n1y - g.r3 * n3y
     chx, chy = g.nx * chl_x - g.ny * chl_y, g.ny * chl_x + g.nx * chl_y
-    touch = 1e-12 * (1.0 + np.abs(g.r1) + np.abs(g.r3) + g.c_bar)
-    phi2, len2 = _middle_arc(chx, chy, w1y, -w1x, kappa2, touch)
-    len1 = np.abs(g.r1) * phi1
-    len3 = np.abs(g.r3) * phi3
+    phi2, len2 = _middle_arc(chx, chy, w1y, -w1x, kappa2, g.touch)
+    len1 = g.abs_r1 * phi1
+    len3 = g.abs_r3 * phi3
     length = len1 + len2 + len3
     length = np.where(g.exists & np.isfinite(length), length, np.inf)
     return w1x, w1y, w3x, w3y, kappa2, phi1, phi2, phi3, len1, len2, len3, length
@@ -388,7 +399,7 @@ def _middle_arc(chx, chy, tx, ty, kappa2, touch):
     curved = abs_kappa > 0.0
     with np.errstate(over="ignore"):  # |kappa2| ~ 1e-310: a practically straight arc of infinite length
         long_len = np.where(curved, phi2 / np.where(curved, abs_kappa, 1.0), np.inf)
-    x = np.minimum(np.maximum(x, 0.0), 1.0)
+    x = np.minimum(x, 1.0)  # x >= 0 (or nan)
     asin_x = np.arcsin(x)  # once for both the length (asin(x) / x) and the angle
     len2 = np.where(short, chord * _asin_over_x(x, asin_x), long_len)
     straight = kappa2 == 0.0

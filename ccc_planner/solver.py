@@ -126,7 +126,7 @@ def _well_formed(m: FamilyMember, g: FamilyGeometry, ftol: np.ndarray) -> np.nda
     """The member's pieces really meet at its joins: to 1/10 of the length tolerance (metres)
     and of the heading tolerance that implies on the terminal circles (radians)."""
     position, heading = consistency_error(g, m)
-    radius = np.maximum(np.abs(g.r1), np.abs(g.r3))
+    radius = np.maximum(g.abs_r1, g.abs_r3)
     return (position <= 0.1 * ftol) & (heading <= np.maximum(1e-10, 0.1 * ftol / radius))
 
 
@@ -186,8 +186,8 @@ def _regula_falsi(g: FamilyGeometry, pole, a, b, fa, fb, loop1, loop3, target, f
 
 def _end_lengths(length, phi1, phi3, g: FamilyGeometry, loop1: np.ndarray, loop3: np.ndarray) -> np.ndarray:
     """Lengths (metres) at interval ends with the interval's loop flags (one-sided limits at k_a, k_b)."""
-    extra1 = np.where(loop1 & (phi1 == 0.0), TWO_PI * np.abs(g.r1), 0.0)
-    extra3 = np.where(loop3 & (phi3 == 0.0), TWO_PI * np.abs(g.r3), 0.0)
+    extra1 = np.where(loop1 & (phi1 == 0.0), TWO_PI * g.abs_r1, 0.0)
+    extra3 = np.where(loop3 & (phi3 == 0.0), TWO_PI * g.abs_r3, 0.0)
     return length + extra1 + extra3
 
 
