@@ -450,8 +450,8 @@ def jump_parameters(g: FamilyGeometry) -> tuple[np.ndarray, np.ndarray]:
     ab, bb, cb = g.a_bar, g.b_bar, g.c_bar
     safe_b = np.where(bb > 0.0, bb, 1.0)
 
-    def solve(theta, sign_a):
-        ux, uy = -np.sin(theta), np.cos(theta)
+    def solve(sin_theta, cos_theta, sign_a):
+        ux, uy = -sin_theta, cos_theta
         vx = g.psi * (g.nx * ux + g.ny * uy)
         vy = g.psi * (-g.ny * ux + g.nx * uy)
         with np.errstate(divide="ignore", invalid="ignore"):  # b_bar = 0 rows: masked to nan below
@@ -459,7 +459,7 @@ def jump_parameters(g: FamilyGeometry) -> tuple[np.ndarray, np.ndarray]:
         sk = vy * (cb + sign_a * ab * ck) / safe_b
         return np.where(bb > 0.0, wrap_k(np.arctan2(sk, ck)), np.nan)
 
-    return solve(g.alpha, 1.0), solve(g.beta, -1.0)
+    return solve(g.sin_alpha, g.cos_alpha, 1.0), solve(g.sin_beta, g.cos_beta, -1.0)
 
 
 def curvature_limit_parameters(g: FamilyGeometry, r_min: np.ndarray) -> np.ndarray:
@@ -474,7 +474,7 @@ def curvature_limit_parameters(g: FamilyGeometry, r_min: np.ndarray) -> np.ndarr
         safe = np.where(denom != 0.0, denom, 1.0)
         ck = np.where(denom != 0.0, denom_sign * g.psi * g.c_bar / safe, np.nan)
         ok = np.abs(ck) <= 1.0
-        base = np.arccos(np.clip(ck, -1.0, 1.0))
+        base = np.arccos(np.minimum(np.maximum(ck, -1.0), 1.0))  # np.clip without its call overhead
         out.append(np.where(ok, wrap_k(base), np.nan))
         out.append(np.where(ok, wrap_k(-base), np.nan))
     return np.stack(out, axis=-1)

@@ -291,8 +291,7 @@ def shortest_path(start: Pose, goal: Pose, r_min: float) -> DubinsPath:
 
 def _unsigned_angle_np(angle: np.ndarray) -> np.ndarray:
     a = angle - TWO_PI * np.floor(angle * (1.0 / TWO_PI))  # faster than np.mod; same to round-off
-    a[(a >= TWO_PI - ANGLE_SNAP) | (a < ANGLE_SNAP)] = 0.0
-    return a
+    return np.where((a >= TWO_PI - ANGLE_SNAP) | (a < ANGLE_SNAP), 0.0, a)
 
 
 def _validated_arrays(starts: object, goals: object, r_min: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

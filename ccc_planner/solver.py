@@ -216,14 +216,21 @@ def _loop_flags(g: FamilyGeometry, mid: np.ndarray, phi1: np.ndarray, phi3: np.n
 
 def _subdivide(g: FamilyGeometry, pole, lo, hi, f_lo, f_hi, loop1, loop3, target, parts: int = 8):
     """Split brackets (offsets from ``pole``) into ``parts``; keep every sub-bracket with a sign change."""
-    t = np.linspace(0.0, 1.0, parts + 1)[1:-1]
-    off = lo[:, None] + (hi - lo)[:, None] * t
+    off = lo[:, None] + (hi - lo)[:, None] * _interior_fractions(parts)
     f = member_lengths(_expand(g), pole[:, None], loop1[:, None], loop3[:, None], off)[0] - target[:, None]
     offs = np.concatenate([lo[:, None], off, hi[:, None]], axis=1)
     fs = np.concatenate([f_lo[:, None], f, f_hi[:, None]], axis=1)
     change = np.isfinite(fs[:, :-1]) & np.isfinite(fs[:, 1:]) & (np.sign(fs[:, :-1]) * np.sign(fs[:, 1:]) < 0)
     row, col = np.nonzero(change)
     return row, offs[row, col], offs[row, col + 1], fs[row, col], fs[row, col + 1]
+
+
+@functools.lru_cache(maxsize=4)
+def _interior_fractions(parts: int) -> np.ndarray:
+    """1/parts, 2/parts, ... (parts - 1)/parts, read-only."""
+    t = np.linspace(0.0, 1.0, parts + 1)[1:-1]
+    t.setflags(write=False)
+    return t
 
 
 class Solutions(NamedTuple):
