@@ -30,7 +30,7 @@ import numpy as np
 
 from .errors import CCCPlannerError, InvalidInputError, PlanningFailure, UnreachableLengthError
 from .geometry import TWO_PI, Trajectory
-from .reachability import length_intervals, reachable_intervals_and_pieces
+from .reachability import _intervals_and_pieces, length_intervals
 from .solver import MemberChoice, _as_desired, _validate, build_choices, choose_paths, plan, problem_scale
 
 BatchResult = Trajectory | CCCPlannerError
@@ -139,7 +139,7 @@ def _solve_here(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_mi
     """Paper-objective results of N validated queries (metres, radians): paths (or, with ``build=False``,
     the :class:`MemberChoice` of queries whose path is a plain family member) and errors."""
     results: list[BatchResult | MemberChoice | None] = [None] * len(lengths)
-    reach, pieces = reachable_intervals_and_pieces(starts, goals, r_mins)
+    reach, pieces = _intervals_and_pieces(starts, goals, r_mins)  # validated by _parse
     inside, targets = _contained_and_snapped(reach, lengths, r_mins)
     for j in np.flatnonzero(~inside).tolist():
         intervals = length_intervals(float(reach.l_m[j]), float(reach.l1[j]), float(reach.l2[j]),

@@ -155,7 +155,7 @@ def _reachable_lengths(start: Pose, goal: Pose, r_min: float
 def _cached_reachable_lengths(start: tuple, goal: tuple, r_min: float, signs: tuple
                               ) -> tuple[Reachability, np.ndarray, tuple[DubinsPath, ...]]:
     start, goal = Pose(*start), Pose(*goal)
-    reach, pieces = reachable_intervals_and_pieces(np.array([start]), np.array([goal]), r_min)
+    reach, pieces = _intervals_and_pieces(np.array([start]), np.array([goal]), np.array([r_min]))
     pieces.setflags(write=False)  # shared by every caller of the cache
     candidates = tuple(dubins_candidates(start, goal, r_min))
     return _reachability_of(start, goal, r_min, reach, candidates), pieces, candidates
@@ -290,7 +290,11 @@ def reachable_intervals_and_pieces(starts: object, goals: object, r_min: object 
                                    ) -> tuple[ReachableIntervals, np.ndarray]:
     """:func:`reachable_intervals` and the Dubins candidate pieces ``(8, 3, N)`` (metres) it was computed
     from (:func:`ccc_planner.dubins.candidate_segment_lengths` of the same pairs), for callers that need both."""
-    p, q, r = _validated_arrays(starts, goals, r_min)
+    return _intervals_and_pieces(*_validated_arrays(starts, goals, r_min))
+
+
+def _intervals_and_pieces(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> tuple[ReachableIntervals, np.ndarray]:
+    """:func:`reachable_intervals_and_pieces` of validated (N, 3), (N, 3), (N,) float arrays."""
     n = p.shape[0]
     pieces = _candidate_pieces(p, q, r)
     totals = pieces.sum(axis=1)
