@@ -463,21 +463,19 @@ def jump_parameters(g: FamilyGeometry) -> tuple[np.ndarray, np.ndarray]:
 
 
 def curvature_limit_parameters(g: FamilyGeometry, r_min: np.ndarray) -> np.ndarray:
-    """The k (radians) where |r2| = r_min, shape (..., 4), ``nan`` where absent.
+    """The k (radians) where |r2| = r_min, shape (..., 4) in no particular order, ``nan`` where absent.
 
-    |kappa2| = 1/r_min is linear in cos k:  r_min |cos k| = |(r1 + psi a_bar) cos k + psi c_bar|.
+    |kappa2| = 1/r_min is linear in cos k:  r_min |cos k| = |(r1 + psi a_bar) cos k + psi c_bar|,
+    solved for both signs of the absolute value at once (last axis) and both signs of sin k.
     """
-    m = g.r1 + g.psi * g.a_bar
-    out = []
-    for denom_sign in (1.0, -1.0):
-        denom = r_min - denom_sign * m
-        safe = np.where(denom != 0.0, denom, 1.0)
-        ck = np.where(denom != 0.0, denom_sign * g.psi * g.c_bar / safe, np.nan)
-        ok = np.abs(ck) <= 1.0
-        base = np.arccos(np.minimum(np.maximum(ck, -1.0), 1.0))  # np.clip without its call overhead
-        out.append(np.where(ok, wrap_k(base), np.nan))
-        out.append(np.where(ok, wrap_k(-base), np.nan))
-    return np.stack(out, axis=-1)
+    sign = np.array([1.0, -1.0])
+    m = (g.r1 + g.psi * g.a_bar)[..., None]
+    denom = np.asarray(r_min, dtype=float)[..., None] - sign * m
+    safe = np.where(denom != 0.0, denom, 1.0)
+    ck = np.where(denom != 0.0, sign * g.psi[..., None] * g.c_bar[..., None] / safe, np.nan)
+    ok = np.abs(ck) <= 1.0
+    base = np.arccos(np.minimum(np.maximum(ck, -1.0), 1.0))  # np.clip without its call overhead
+    return np.where(np.concatenate([ok, ok], axis=-1), wrap_k(np.concatenate([base, -base], axis=-1)), np.nan)
 
 
 def member_trajectory(g: FamilyGeometry, m: FamilyMember, r_min: float, desired_length: float) -> Trajectory:
