@@ -199,11 +199,18 @@ def _process_pool(workers: int) -> ProcessPoolExecutor:
         return pool
 
 
-def _discard_pool(workers: int) -> None:
+def _discard_pool(workers: int, wait: bool = False) -> None:
     with _POOLS_LOCK:
         pool = _POOLS.pop(workers, None)
     if pool is not None:
-        pool.shutdown(wait=False, cancel_futures=True)
+        pool.shutdown(wait=wait, cancel_futures=True)
+
+
+def shutdown_workers() -> None:
+    """Stop the worker processes :func:`plan_batch` keeps after a batch with ``workers > 1`` and wait
+    for them to exit (the next such batch starts them again; at interpreter exit this happens anyway)."""
+    for workers in list(_POOLS):
+        _discard_pool(workers, wait=True)
 
 
 def _solve_in_processes(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_mins: np.ndarray,

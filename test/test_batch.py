@@ -63,6 +63,10 @@ def test_worker_processes_give_the_same_results(monkeypatch):
         parallel = plan_batch(requests, workers=2)
     assert 2 in batch._POOLS
     _assert_same(serial, parallel, requests)
+    batch.shutdown_workers()  # stops them; the next batch starts them again
+    assert not batch._POOLS
+    _assert_same(serial[:30], plan_batch(requests[:30], workers=2), requests[:30])
+    assert 2 in batch._POOLS
 
 
 class _BrokenPool:
