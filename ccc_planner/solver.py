@@ -217,7 +217,7 @@ def _loop_flags(g: FamilyGeometry, mid: np.ndarray, phi1: np.ndarray, phi3: np.n
 def _subdivide(g: FamilyGeometry, pole, lo, hi, f_lo, f_hi, loop1, loop3, target, parts: int = 8):
     """Split brackets (offsets from ``pole``) into ``parts``; keep every sub-bracket with a sign change."""
     off = lo[:, None] + (hi - lo)[:, None] * _interior_fractions(parts)
-    f = member_lengths(_expand(g), pole[:, None], loop1[:, None], loop3[:, None], off)[0] - target[:, None]
+    f = member_lengths(g.expanded(), pole[:, None], loop1[:, None], loop3[:, None], off)[0] - target[:, None]
     offs = np.concatenate([lo[:, None], off, hi[:, None]], axis=1)
     fs = np.concatenate([f_lo[:, None], f, f_hi[:, None]], axis=1)
     change = np.isfinite(fs[:, :-1]) & np.isfinite(fs[:, 1:]) & (np.sign(fs[:, :-1]) * np.sign(fs[:, 1:]) < 0)
@@ -264,7 +264,7 @@ def _solve_families(g: FamilyGeometry, target: np.ndarray, r_min: np.ndarray, ft
     target, r_min, ftol = (_broadcast_float(v, g.r1.shape) for v in (target, r_min, ftol))
     pts = _cut_points(g, r_min, grid, near_poles)
     lo, hi = pts[:, :-1], pts[:, 1:]
-    gg = _expand(g)
+    gg = g.expanded()
     tgt, rm, tol = target[:, None], r_min[:, None], ftol[:, None]
     mid = 0.5 * (lo + hi)
     ok = (hi - lo > 0) & (middle_curvature(gg, mid) * rm <= 1.0 + 1e-12)
@@ -337,11 +337,6 @@ def _keep_good(sub: FamilyGeometry, fam, pole, off, loop1, loop3, target, r_min,
     return Solutions(fam[good], pole[good], off[good], loop1[good], loop3[good]), m
 
 
-def _expand(g: FamilyGeometry) -> FamilyGeometry:
-    """Add a trailing axis to every field so k of shape (F, P) broadcasts."""
-    return g.expanded()
-
-
 def _take2(g: FamilyGeometry, idx) -> FamilyGeometry:
     """Fields of an expanded geometry at 2-D index ``idx`` (row indices only matter)."""
     return g.take((idx[0], 0))
@@ -365,14 +360,8 @@ def _family_paths(start: Pose, goal: Pose, length: float, r_min: float, r1: Sequ
     ftol = LENGTH_TOL * problem_scale(start, goal, length, r_min)
     found, m = _solve_families(g, length, r_min, ftol, grid, near_poles=grid >= FINE_GRID_POINTS)
     sub = g.take(found.family)
-    return _member_trajectories(sub, m, np.arange(found.family.size), [r_min] * found.family.size,
+    return member_trajectories(sub, m, np.arange(found.family.size), [r_min] * found.family.size,
                                 [length] * found.family.size)
-
-
-def _member_trajectories(g: FamilyGeometry, m: FamilyMember, index: np.ndarray, r_mins: Sequence[float],
-                         lengths: Sequence[float]) -> list[Trajectory]:
-    """The paths of the members ``index`` of a vectorised evaluation (``r_mins``, ``lengths`` in metres)."""
-    return member_trajectories(g, m, index, r_mins, lengths)
 
 
 def _dubins_paths(start: Pose, goal: Pose, length: float, r_min: float,
@@ -538,13 +527,17 @@ class MemberChoice(NamedTuple):
     loop3: bool
 
 
-def _best_family_members(starts, goals, lengths, r_mins, grid: int, build: np.ndarray | None = None
+def _problem_scales(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_mins: np.ndarray) -> np.ndarray:
+    """:func:`problem_scale` of N queries (metres)."""
+    return np.maximum.reduce([np.ones(len(lengths)), np.hypot(*(goals[:, :2] - starts[:, :2]).T), lengths, r_mins])
+
+
+def _best_family_members(starts, goals, lengths, r_mins, scale, grid: int, build: np.ndarray | None = None
                          ) -> dict[int, Trajectory | MemberChoice]:
     """Best (paper objective) member of the +-r_min families for each query that has one: built into a
-    Trajectory where ``build`` (bool per query; default every query), else as a :class:`MemberChoice`."""
-    n = len(lengths)
+    Trajectory where ``build`` (bool per query; default every query), else as a :class:`MemberChoice`.
+    ``scale``: the queries' :func:`_problem_scales` (metres)."""
     g = _terminal_families(starts, goals, r_mins)
-    scale = np.maximum.reduce([np.ones(n), np.hypot(*(goals[:, :2] - starts[:, :2]).T), lengths, r_mins])
     found, m = _solve_families(g, np.repeat(lengths, 4), np.repeat(r_mins, 4), np.repeat(LENGTH_TOL * scale, 4),
                                grid, near_poles=grid >= FINE_GRID_POINTS)
     if found.family.size == 0:
@@ -556,7 +549,7 @@ def _best_family_members(starts, goals, lengths, r_mins, grid: int, build: np.nd
     order = np.lexsort((m.k, fam, jump, peak, changeovers, query))
     first = order[np.r_[True, query[order][1:] != query[order][:-1]]]
     built = first if build is None else first[build[query[first]]]
-    paths = _member_trajectories(sub, m, built, r_mins[query[built]], lengths[query[built]])
+    paths = member_trajectories(sub, m, built, r_mins[query[built]], lengths[query[built]])
     out: dict[int, Trajectory | MemberChoice] = dict(zip(query[built].tolist(), paths))
     if build is not None:
         later = first[~build[query[first]]]
@@ -580,7 +573,7 @@ def build_choices(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_
     signs = np.array(SIGN_PAIRS)[family]
     g = family_geometry(starts, goals, r_mins * signs[:, 0], r_mins * signs[:, 1])  # as _terminal_families
     m = evaluate(g, pole, loop1, loop3, offset)
-    return _member_trajectories(g, m, np.arange(n), r_mins.tolist(), lengths.tolist())
+    return member_trajectories(g, m, np.arange(n), r_mins.tolist(), lengths.tolist())
 
 
 def _paper_choice(start: Pose, goal: Pose, length: float, r_min: float, family_best: Trajectory | None,
@@ -593,14 +586,14 @@ def _paper_choice(start: Pose, goal: Pose, length: float, r_min: float, family_b
     return min(pool, key=_paper_key)  # min is stable: the family member wins ties
 
 
-def _dubins_length_match(starts, goals, lengths, r_mins, pieces: np.ndarray | None = None) -> np.ndarray:
+def _dubins_length_match(starts, goals, lengths, r_mins, scale, pieces: np.ndarray | None = None) -> np.ndarray:
     """Which queries have a Dubins candidate of (nearly) the desired length (vectorised prefilter).
 
-    ``pieces``: ``candidate_segment_lengths(starts, goals, r_mins)`` if the caller has it already."""
+    ``scale``: the queries' :func:`_problem_scales`; ``pieces``: ``candidate_segment_lengths(starts, goals,
+    r_mins)`` if the caller has it already."""
     if pieces is None:
         pieces = candidate_segment_lengths(starts, goals, r_mins)
     totals = pieces.sum(axis=1)  # (8, N)
-    scale = np.maximum.reduce([np.ones(len(lengths)), np.hypot(*(goals[:, :2] - starts[:, :2]).T), lengths, r_mins])
     near = (np.abs(totals - lengths) <= 1e3 * LENGTH_TOL * scale).any(axis=0)
     looped = (np.abs(totals + TWO_PI * r_mins - lengths) <= 1e3 * LENGTH_TOL * scale).any(axis=0)
     return near | looped
@@ -634,13 +627,14 @@ def choose_paths(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_m
             coincident.add(i)
             out[i] = min(_coincident_paths(poses_a[i], length_list[i], r_list[i]), key=_paper_key)
     todo = np.array([i for i in range(n) if i not in coincident], dtype=int) if coincident else np.arange(n)
-    dubins_match = _dubins_length_match(starts, goals, lengths, r_mins, pieces)
+    scale = _problem_scales(starts, goals, lengths, r_mins)
+    dubins_match = _dubins_length_match(starts, goals, lengths, r_mins, scale, pieces)
     matches = dubins_match.tolist()
     for grid in (GRID_POINTS, FINE_GRID_POINTS):
         if todo.size == 0:
             break
         # a member compared with Dubins paths is built here; the others may be built later
-        best = _best_family_members(starts[todo], goals[todo], lengths[todo], r_mins[todo], grid,
+        best = _best_family_members(starts[todo], goals[todo], lengths[todo], r_mins[todo], scale[todo], grid,
                                     None if build else dubins_match[todo])
         for j, i in enumerate(todo.tolist()):
             if matches[i]:
