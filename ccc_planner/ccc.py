@@ -265,11 +265,8 @@ def middle_curvature(g: FamilyGeometry, k: np.ndarray) -> np.ndarray:
     """|kappa2| (1/m) at ``k`` (``inf`` where the family does not exist): the cheapest part of
     :func:`evaluate`, to tell where |r2| >= r_min."""
     with np.errstate(divide="ignore", invalid="ignore"):
-        return _abs_middle_curvature(g, np.cos(k))
-
-
-def _abs_middle_curvature(g: FamilyGeometry, ck: np.ndarray) -> np.ndarray:
-    return np.where(g.exists, np.abs(_middle_kappa(g, ck, g.c_bar + g.a_bar * ck)), np.inf)
+        ck = np.cos(k)
+        return np.where(g.exists, np.abs(_middle_kappa(g, ck, g.c_bar + g.a_bar * ck)), np.inf)
 
 
 def _middle_kappa(g: FamilyGeometry, ck: np.ndarray, den1: np.ndarray) -> np.ndarray:
@@ -528,10 +525,9 @@ def assemble(pieces: list[Segment], start: Pose, goal: Pose, desired_length: flo
     """A :class:`Trajectory` from non-empty segments: word, length, changeover points."""
     letters, changeovers, lengths = [], [], []
     previous = None
-    for seg in pieces:  # a plain loop: this runs once per planned path, thousands of times in a batch
-        r = seg.signed_radius
-        curvature = 0.0 if r is None else 1.0 / r  # as Segment.curvature
-        letters.append("S" if r is None else "L" if r > 0 else "R")
+    for seg in pieces:  # one pass: this runs once per planned path, thousands of times in a batch
+        curvature = seg.curvature
+        letters.append(seg.letter)
         if previous is not None and curvature != previous:
             changeovers.append((seg.start.x, seg.start.y))
         previous = curvature
