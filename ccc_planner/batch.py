@@ -30,7 +30,7 @@ import numpy as np
 
 from .errors import CCCPlannerError, InvalidInputError, PlanningFailure, UnreachableLengthError
 from .geometry import TWO_PI, Trajectory
-from .reachability import _intervals_and_pieces, length_intervals
+from .reachability import ACCEPT_TOL, _intervals_and_pieces, length_intervals
 from .solver import MemberChoice, _as_desired, _validate, build_choices, choose_paths, plan, problem_scale
 
 BatchResult = Trajectory | CCCPlannerError
@@ -171,7 +171,7 @@ def _contained_and_snapped(reach, lengths: np.ndarray, r_mins: np.ndarray) -> tu
         two = reach.has_gap & (coincident | (upper < reach.l2))  # [l_m, upper] u [lower, inf), else [l_m, inf)
     upper = np.where(two, upper, np.inf)
     lower = np.where(coincident, TWO_PI * r_mins, reach.l2)
-    eps = 1e-9 * np.maximum(np.maximum(1.0, lengths), r_mins)  # intervals_contain's default tolerance
+    eps = ACCEPT_TOL * np.maximum(np.maximum(1.0, lengths), r_mins)  # as intervals_contain
     inside = ((l_m - eps <= lengths) & (lengths <= upper + eps)) | (two & (lower - eps <= lengths))
     first = np.minimum(np.maximum(lengths, l_m), upper)
     second = np.maximum(lengths, lower)

@@ -55,6 +55,8 @@ from .geometry import TWO_PI, Pose, as_pose, nonnegative_finite, positive_finite
 
 #: Relative tolerance of the ``>=`` tests in the definitions of O1-O5.
 GE_TOL = 1e-12
+#: A length this close (relative to max(1, length, r_min)) to the reachable set is accepted as reachable.
+ACCEPT_TOL = 1e-9
 SET_NAMES: tuple[str, ...] = ("O1", "O2", "O3", "O4", "O5")
 #: Class codes of the vectorised API.
 CLASS_NAMES: tuple[str, ...] = ("coincident", "CCC", "O", "Oc")
@@ -88,7 +90,7 @@ class Reachability:
         """True when some lengths above ``l_m`` are unreachable."""
         return len(self.intervals) > 1
 
-    def contains(self, length: float, tol: float = 1e-9) -> bool:
+    def contains(self, length: float, tol: float = ACCEPT_TOL) -> bool:
         """Whether ``length`` (metres) is reachable, within ``tol`` relative to ``max(1, length, r_min)``."""
         return intervals_contain(self.intervals, length, self.r_min, tol)
 
@@ -191,7 +193,7 @@ def length_intervals(l_m: float, l1: float, l2: float, has_gap: bool, coincident
 
 
 def intervals_contain(intervals: tuple[tuple[float, float], ...], length: float, r_min: float,
-                      tol: float = 1e-9) -> bool:
+                      tol: float = ACCEPT_TOL) -> bool:
     """Whether ``length`` (metres) lies in ``intervals``, within ``tol`` relative to ``max(1, length, r_min)``."""
     eps = tol * max(1.0, length, r_min)
     return any(lo - eps <= length <= hi + eps for lo, hi in intervals)
@@ -217,7 +219,7 @@ def reachable_length_intervals(start: Pose, goal: Pose, r_min: float = 1.0) -> t
     return reachable_lengths(start, goal, r_min).intervals
 
 
-def is_reachable(start: Pose, goal: Pose, length: float, r_min: float = 1.0, tol: float = 1e-9) -> bool:
+def is_reachable(start: Pose, goal: Pose, length: float, r_min: float = 1.0, tol: float = ACCEPT_TOL) -> bool:
     """Whether a path of ``length`` metres exists from ``start`` to ``goal``."""
     return reachable_lengths(start, goal, r_min).contains(nonnegative_finite(length, "length"), tol)
 
