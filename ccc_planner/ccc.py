@@ -183,7 +183,7 @@ def family_geometry(start: np.ndarray, goal: np.ndarray, r1: np.ndarray, r3: np.
     cc_limit = np.abs(c_bar - a_bar) <= 1e-13 * np.maximum(scale, c_bar)
     exists = (dist > 1e-12 * np.maximum(scale, 1.0)) & ((c_bar > a_bar) | cc_limit)
     c_bar = np.where(cc_limit, np.maximum(c_bar, a_bar), c_bar)
-    b_bar = np.sqrt(np.maximum(c_bar * c_bar - a_bar * a_bar, 0.0))
+    b_bar = np.where(cc_limit, 0.0, np.sqrt(np.maximum(c_bar * c_bar - a_bar * a_bar, 0.0)))
     safe = np.where(dist > 0, dist, 1.0)
     nx, ny = np.where(dist > 0, dx / safe, 1.0), np.where(dist > 0, dy / safe, 0.0)
     psi = np.where(r1 != r3, -np.sign(r1 - r3), -np.sign(r1))
@@ -480,7 +480,7 @@ def member_trajectory(g: FamilyGeometry, m: FamilyMember, r_min: float, desired_
     return member_trajectories(g, m, None, [r_min], [desired_length])[0]  # None: a 0-d field as one row
 
 
-#: The fields of a family and of a member that its path is built from, in :func:`_member_path`'s order.
+#: The fields of a family and of a member that its path is built from, in :func:`member_path`'s order.
 _PATH_GEOMETRY = ("ax", "ay", "alpha", "bx", "by", "beta", "r1", "r3", "o1x", "o1y", "o3x", "o3y")
 _PATH_MEMBER = ("k", "c1x", "c1y", "c2x", "c2y", "theta1", "theta2", "kappa2", "phi1", "phi2", "phi3",
                 "len1", "len2", "len3")
@@ -492,11 +492,11 @@ def member_trajectories(g: FamilyGeometry, m: FamilyMember, index, r_mins, desir
     of them: the same values as indexing one member at a time, without a numpy scalar per field."""
     columns = [np.asarray(getattr(g, f))[index].tolist() for f in _PATH_GEOMETRY]
     columns += [np.asarray(getattr(m, f))[index].tolist() for f in _PATH_MEMBER]
-    return [_member_path(row, float(r_min), float(desired))
+    return [member_path(row, float(r_min), float(desired))
             for row, r_min, desired in zip(zip(*columns), r_mins, desired_lengths)]
 
 
-def _member_path(row: tuple, r_min: float, desired_length: float) -> Trajectory:
+def member_path(row: tuple, r_min: float, desired_length: float) -> Trajectory:
     """The path of one member from its ``_PATH_GEOMETRY`` + ``_PATH_MEMBER`` fields (floats)."""
     (ax, ay, alpha, bx, by, beta, r1, r3, o1x, o1y, o3x, o3y,
      k, c1x, c1y, c2x, c2y, theta1, theta2, kappa2, phi1, phi2, phi3, len1, len2, len3) = row

@@ -44,6 +44,7 @@ import numpy as np
 
 from .dubins import (
     CANDIDATE_NAMES,
+    TIE_TOL,
     DubinsPath,
     _candidate_pieces,
     _pick_shortest,
@@ -143,10 +144,8 @@ def reachable_lengths(start: Pose, goal: Pose, r_min: float = 1.0) -> Reachabili
 REACHABILITY_CACHE_SIZE = 64
 
 
-def _reachable_lengths(start: Pose, goal: Pose, r_min: float
-                       ) -> tuple[Reachability, np.ndarray, tuple[DubinsPath, ...]]:
-    """:func:`reachable_lengths` of validated input, with the Dubins candidates it computed on the way:
-    the vectorised pieces ``(8, 3, 1)`` (read-only) and the scalar :func:`dubins_candidates`.
+def _reachable_lengths(start: Pose, goal: Pose, r_min: float) -> tuple[Reachability, tuple[DubinsPath, ...]]:
+    """:func:`reachable_lengths` of validated input, with the Dubins candidates it was computed from.
 
     Cached per exact input (signs of zeros included: ``-0.0 == 0.0`` but may round differently)."""
     signs = tuple(math.copysign(1.0, v) for v in (*start, *goal))
@@ -155,28 +154,142 @@ def _reachable_lengths(start: Pose, goal: Pose, r_min: float
 
 @functools.lru_cache(maxsize=REACHABILITY_CACHE_SIZE)
 def _cached_reachable_lengths(start: tuple, goal: tuple, r_min: float, signs: tuple
-                              ) -> tuple[Reachability, np.ndarray, tuple[DubinsPath, ...]]:
+                              ) -> tuple[Reachability, tuple[DubinsPath, ...]]:
     start, goal = Pose(*start), Pose(*goal)
-    reach, pieces = _intervals_and_pieces(np.array([start]), np.array([goal]), np.array([r_min]))
-    pieces.setflags(write=False)  # shared by every caller of the cache
     candidates = tuple(dubins_candidates(start, goal, r_min))
-    return _reachability_of(start, goal, r_min, reach, candidates), pieces, candidates
+    return _reachability_of(start, goal, r_min, _classify(start, goal, r_min, candidates), candidates), candidates
 
 
-def _reachability_of(start: Pose, goal: Pose, r_min: float, v: ReachableIntervals,
+class _Classification(NamedTuple):
+    """One pair's row of :class:`ReachableIntervals`, as Python scalars."""
+
+    l1: float
+    l2: float
+    has_gap: bool
+    class_code: int
+    sets: tuple[bool, ...]
+    shortest_index: int
+
+
+def _reachability_of(start: Pose, goal: Pose, r_min: float, v: _Classification,
                      candidates: Sequence[DubinsPath]) -> Reachability:
-    name = CANDIDATE_NAMES[int(v.shortest_index[0])]
-    word, _, variant = name.partition("_")
+    word, _, variant = CANDIDATE_NAMES[v.shortest_index].partition("_")
     shortest = next(c for c in candidates if c.word == word and c.variant == variant)
-    l_m = shortest.length  # = v.l_m[0] up to the last bit (fsum of the pieces)
-    cls = CLASS_NAMES[int(v.class_code[0])]
-    sets = tuple(name for name, held in zip(SET_NAMES, v.sets[0]) if held)
+    l_m = shortest.length  # the fsum of the pieces
+    cls = CLASS_NAMES[v.class_code]
+    sets = tuple(name for name, held in zip(SET_NAMES, v.sets) if held)
     if cls not in ("coincident", "Oc"):
         return Reachability(cls, sets, shortest, l_m, None, None, ((l_m, math.inf),), r_min)
-    intervals = length_intervals(l_m, float(v.l1[0]), float(v.l2[0]), bool(v.has_gap[0]), cls == "coincident", r_min)
+    intervals = length_intervals(l_m, v.l1, v.l2, v.has_gap, cls == "coincident", r_min)
     if cls == "coincident":
         return Reachability(cls, (), shortest, l_m, l_m, TWO_PI * r_min, intervals, r_min)
-    return Reachability("Oc", (), shortest, l_m, max(float(v.l1[0]), l_m), float(v.l2[0]), intervals, r_min)
+    return Reachability("Oc", (), shortest, l_m, max(v.l1, l_m), v.l2, intervals, r_min)
+
+
+def _classify(start: Pose, goal: Pose, r: float, candidates: Sequence[DubinsPath]) -> _Classification:
+    """The class, sets O1-O5 and Chen's l1, l2 of one pair (metres) from its Dubins ``candidates``: the steps
+    of the vectorised :func:`_intervals_and_pieces` on Python floats (a numpy call costs more than a float
+    operation many times over; one pair took ~0.25 ms there).  A missing word has no pieces (``nan``)."""
+    nan = math.nan
+    pieces = [(nan, nan, nan)] * len(CANDIDATE_NAMES)
+    for c in candidates:
+        pieces[CANDIDATE_NAMES.index(c.word if c.is_csc else f"{c.word}_{c.variant}")] = c.segment_lengths
+    totals = [p0 + p1 + p2 for p0, p1, p2 in pieces]
+    finite = [math.inf if t != t else t for t in totals]
+    scale = max(r, math.hypot(goal.x - start.x, goal.y - start.y))
+    l_m = min(finite)
+    index = next(i for i, t in enumerate(finite) if t <= l_m + TIE_TOL * scale)
+    index = _prefer_csc_over_artefact_1(pieces, finite, index, l_m, r, scale)
+    best = pieces[index]
+    path_scale = max(1.0, r, l_m)
+    eps = SAME_PATH_TOL * path_scale
+    as_csc, two_arc = _two_arc_as_csc_1(best, index, r, eps)
+    csc = index < 4 or two_arc
+    sets = (_ge(as_csc[0] / r, math.pi), _ge(as_csc[2] / r, math.pi), _ge(as_csc[1], 4.0 * r),
+            _ge(_centre_distance(start, goal, -r), 4.0 * r), _ge(_centre_distance(start, goal, r), 4.0 * r))
+    sets = tuple(held and csc for held in sets)
+    coincident = _nearly_coincident(start, goal, r)
+    in_o = any(sets)
+    in_oc = csc and not in_o and not coincident
+    class_code = 0 if coincident else (1 if not csc else (2 if in_o else 3))
+    if not (in_oc or coincident):
+        return _Classification(nan, nan, False, class_code, sets, index)
+    compressed = [_compressed(i, p, eps) for i, p in enumerate(pieces)]
+    short_rows, long_rows = (_LRL_SHORT, _RLR_SHORT), (_LRL_SHORT + 1, _RLR_SHORT + 1)
+    # a short CCC word that degenerates into a CSC path is that path, not a CCC; an empty middle arc means the
+    # terminal circles coincide (goal on the start's circle): the word is then one circle's arc
+    empty_middle = [pieces[i][1] <= EMPTY_MIDDLE_TOL * path_scale for i in short_rows]
+    short_totals = []
+    for i, empty in zip(short_rows, empty_middle):
+        is_csc = empty or any(_same_path(compressed[i], compressed[j], eps) and math.isfinite(totals[j])
+                              for j in range(4))
+        short_totals.append(-math.inf if totals[i] != totals[i] or is_csc else totals[i])
+    l1 = max(max(short_totals), l_m)
+    on_circle = any(empty_middle)
+    duplicate = [_same_path(compressed[i], compressed[index], eps) for i in range(len(pieces))]
+    for j in range(4):
+        duplicate[j] = duplicate[j] or (on_circle and totals[j] <= l_m + EMPTY_MIDDLE_TOL * path_scale)
+    others = [totals[j] for j in range(4) if not (totals[j] != totals[j] or j == index or duplicate[j])]
+    others += [totals[j] for j in long_rows if not (totals[j] != totals[j] or duplicate[j])]
+    l2 = min([l_m + TWO_PI * r, *others])
+    if coincident:
+        l1, l2 = l_m, TWO_PI * r
+    return _Classification(l1, l2, l1 < l2, class_code, sets, index)
+
+
+_LRL_SHORT, _RLR_SHORT = CANDIDATE_NAMES.index("LRL_short"), CANDIDATE_NAMES.index("RLR_short")
+#: Letter codes of the pieces of every candidate, in ``CANDIDATE_NAMES`` order (as ``_CANDIDATE_CODES``).
+_CODES = tuple(tuple("LRS".index(ch) + 1.0 for ch in name[:3]) for name in CANDIDATE_NAMES)
+
+
+def _ge(value: float, threshold: float) -> bool:
+    return value >= threshold * (1.0 - GE_TOL)
+
+
+def _centre_distance(p: Pose, q: Pose, signed_radius: float) -> float:
+    """Distance (metres) between the turning centres of ``signed_radius`` at ``p`` and ``q``."""
+    dx = (q.x - p.x) - signed_radius * (math.sin(q.theta) - math.sin(p.theta))
+    dy = (q.y - p.y) + signed_radius * (math.cos(q.theta) - math.cos(p.theta))
+    return math.hypot(dx, dy)
+
+
+def _nearly_coincident(p: Pose, q: Pose, r: float) -> bool:
+    """A = B to within ``COINCIDENT_TOL`` (see :func:`_nearly_coincident_np`)."""
+    tol = COINCIDENT_TOL * max(1.0, TWO_PI * r)
+    turn = abs((q.theta - p.theta + math.pi) % TWO_PI - math.pi)
+    return math.hypot(q.x - p.x, q.y - p.y) <= tol and turn * r <= tol
+
+
+def _compressed(index: int, pieces: tuple[float, float, float], eps: float
+                ) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """(letter codes, lengths) of the pieces of candidate ``index`` longer than ``eps`` (metres), in order,
+    padded with zeros to three (see :func:`_compressed_np`; a missing word has none)."""
+    kept = [(code, p) for code, p in zip(_CODES[index], pieces) if p > eps]
+    codes, lengths = zip(*(kept + [(0.0, 0.0)] * (3 - len(kept))))
+    return codes, lengths
+
+
+def _same_path(a: tuple, b: tuple, eps: float) -> bool:
+    """Whether two compressed candidates are the very same path: same letters, lengths within ``eps``."""
+    return a[0] == b[0] and all(abs(x - y) <= eps for x, y in zip(a[1], b[1]))
+
+
+def _prefer_csc_over_artefact_1(pieces: list, totals: list[float], index: int, l_m: float, r: float,
+                                scale: float) -> int:
+    """:func:`_prefer_csc_over_artefact` of one pair (``totals``: ``inf`` for missing words)."""
+    if index < 4 or not pieces[index][1] < math.pi * r * (1 - ARTEFACT_TOL):
+        return index
+    near = [j for j in range(4) if totals[j] <= l_m + ARTEFACT_TOL * scale]
+    return near[0] if near else index
+
+
+def _two_arc_as_csc_1(best: tuple[float, float, float], index: int, r: float, eps: float
+                      ) -> tuple[tuple[float, float, float], bool]:
+    """:func:`_two_arc_as_csc` of one pair."""
+    first_empty, last_empty = best[0] <= eps, best[2] <= eps
+    if not (index >= 4 and best[1] < math.pi * r * (1 - ARTEFACT_TOL) and (first_empty or last_empty)):
+        return best, False
+    return ((best[1], 0.0, best[2]) if first_empty else (best[0], 0.0, best[1])), True
 
 
 def length_intervals(l_m: float, l1: float, l2: float, has_gap: bool, coincident: bool, r_min: float

@@ -15,6 +15,14 @@ case-by-case strategies, this module searches those families numerically:
    jumps) and root-find l(k) = L between sign changes (vectorised regula falsi, Anderson-Bjoerck);
 3. rank the valid paths by the objective.
 
+One query (:func:`plan`) runs steps 1-3 on Python floats (:mod:`.scalar`: the
+same operations without numpy's per-call cost, ~0.4 ms instead of ~1.7 ms);
+many (:func:`choose_paths`, :func:`ccc_planner.batch.plan_batch`) run them
+vectorised.  Both find the same paths to round-off; only a knife-edge input,
+where the vectorised answer itself changes when the input moves by one ulp,
+can get a different (equally valid) member.  Where the first search finds
+nothing, both go on vectorised: a fine grid, then terminal radii above r_min.
+
 ``paper``: terminal radii +-r_min; fewest changeovers, then lowest peak
 curvature, then smallest curvature jump.  ``smoothest``: also varies |r1|,
 |r3| >= r_min to maximise the smallest radius on the path (lowest peak lateral
@@ -30,6 +38,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from . import scalar
 from .ccc import (
     HALF_PI,
     FamilyGeometry,
@@ -42,6 +51,7 @@ from .ccc import (
     jump_parameters,
     loop_flags,
     member_lengths,
+    member_path,
     member_trajectories,
     middle_curvature,
     nearest_pole,
@@ -50,16 +60,17 @@ from .dubins import DubinsPath, candidate_segment_lengths, dubins_candidates
 from .errors import InvalidInputError, PlanningFailure, UnreachableLengthError
 from .geometry import TWO_PI, Pose, Segment, Trajectory, arc_segment, as_pose, nonnegative_finite, positive_finite
 from .reachability import Reachability, _reachable_lengths, snap_length
+from .scalar import LOOP_MARGIN, SIGN_PAIRS
 
 OBJECTIVES = ("paper", "smoothest")
-#: Terminal-radius signs (r1, r3) of the four families of the paper's strategies.
-SIGN_PAIRS = ((1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0))
 #: Uniform cut points of the first search.  The other cut points (k_a, k_b, |r2| = r_min, the straight
 #: limits) already split l(k) into pieces without hidden root pairs in practice: over 3 000 random cases 8,
 #: 16, 24, 32 and 48 points find the same best member (bench/fuzz checks the rest); a query the first
 #: search cannot serve is searched again on ``FINE_GRID_POINTS`` with points towards the straight limits.
 GRID_POINTS = 8
 FINE_GRID_POINTS = 768
+#: Sub-brackets each sign change of l(k) - L is cut into before root-finding (hidden root pairs).
+SUBDIVISIONS = 4
 #: Relative length tolerance of the returned paths (the tests ask for 1e-9).
 LENGTH_TOL = 1e-10
 
@@ -191,8 +202,6 @@ def _end_lengths(length, phi1, phi3, g: FamilyGeometry, loop1: np.ndarray, loop3
     return length + extra1 + extra3
 
 
-#: An end arc angle this close to 0 or 2 pi (radians) may snap to 0 inside its interval: its loop flag counts.
-LOOP_MARGIN = 1e-6
 
 
 def _loop_flags(g: FamilyGeometry, mid: np.ndarray, phi1: np.ndarray, phi3: np.ndarray
@@ -214,7 +223,7 @@ def _loop_flags(g: FamilyGeometry, mid: np.ndarray, phi1: np.ndarray, phi3: np.n
     return loop1, loop3
 
 
-def _subdivide(g: FamilyGeometry, pole, lo, hi, f_lo, f_hi, loop1, loop3, target, parts: int = 8):
+def _subdivide(g: FamilyGeometry, pole, lo, hi, f_lo, f_hi, loop1, loop3, target, parts: int = SUBDIVISIONS):
     """Split brackets (offsets from ``pole``) into ``parts``; keep every sub-bracket with a sign change."""
     off = lo[:, None] + (hi - lo)[:, None] * _interior_fractions(parts)
     f = member_lengths(g.expanded(), pole[:, None], loop1[:, None], loop3[:, None], off)[0] - target[:, None]
@@ -409,6 +418,27 @@ def _looped_dubins_paths(start: Pose, goal: Pose, length: float, r_min: float,
     return paths
 
 
+def _wide_loop_paths(start: Pose, goal: Pose, length: float, r_min: float) -> list[Trajectory]:
+    """Dubins paths of at most two pieces plus one full loop of radius ``(length - l) / 2 pi >= r_min`` at an
+    end: every length from ``l + 2 pi r_min`` up.  The last resort for a goal on the start's turning circle,
+    where the +-r_min families are degenerate just above Chen's ``l2 = l_m + 2 pi r_min`` and the varied-radius
+    grid is too coarse to meet a loop barely wider than r_min."""
+    paths = []
+    for p in dubins_candidates(start, goal, r_min):
+        radius = (length - p.length) / TWO_PI
+        if radius < r_min * (1.0 - 1e-12):
+            continue
+        base = p.to_trajectory(length)
+        if len(base.segments) > 2:
+            continue
+        for at_start in (True, False):
+            touching = base.segments[0 if at_start else -1] if base.segments else None
+            turn = None if touching is None else touching.signed_radius
+            signs = (1.0, -1.0) if turn is None else (-math.copysign(1.0, turn),)
+            paths += [_with_full_loop(base, at_start, sign * max(radius, r_min), length) for sign in signs]
+    return paths
+
+
 def _coincident_paths(start: Pose, length: float, r_min: float) -> list[Trajectory]:
     """A = B: the empty path (length 0) or one full loop of radius length / 2pi >= r_min."""
     tol = LENGTH_TOL * problem_scale(start, start, length, r_min)
@@ -492,15 +522,15 @@ def member_keys(g: FamilyGeometry, m: FamilyMember) -> tuple[np.ndarray, np.ndar
 
 
 def _checked_reachability(start: Pose, goal: Pose, length: float, r_min: float
-                          ) -> tuple[Reachability, float, np.ndarray, Sequence[DubinsPath]]:
+                          ) -> tuple[Reachability, float, Sequence[DubinsPath]]:
     """The reachable set, the length to plan (metres: ``length`` itself, or the nearest reachable
     length when ``length`` lies within the acceptance tolerance outside the set), and the Dubins
-    candidates the set was computed from (vectorised pieces (8, 3, 1) and the scalar list, so the
-    solve does not compute them again); raises :class:`UnreachableLengthError` outside the set."""
-    reach, pieces, candidates = _reachable_lengths(start, goal, r_min)
+    candidates the set was computed from (so the solve does not compute them again); raises
+    :class:`UnreachableLengthError` outside the set."""
+    reach, candidates = _reachable_lengths(start, goal, r_min)
     if not reach.contains(length):
         raise UnreachableLengthError(length, reach.intervals)
-    return reach, snap_length(reach.intervals, length), pieces, candidates
+    return reach, snap_length(reach.intervals, length), candidates
 
 
 def _as_desired(path: Trajectory, desired_length: float) -> Trajectory:
@@ -645,7 +675,8 @@ def choose_paths(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_m
         todo = np.array([i for i in todo.tolist() if out[i] is None], dtype=int)
     for i in todo.tolist():  # last resort: terminal radii above r_min, then poses equal to within tolerance
         a, b, L, r = poses_a[i], poses_b[i], length_list[i], r_list[i]
-        paths = _varied_radius_paths(a, b, L, r) or _nearly_coincident_paths(a, b, L, r)
+        paths = (_varied_radius_paths(a, b, L, r) or _wide_loop_paths(a, b, L, r)
+                 or _nearly_coincident_paths(a, b, L, r))
         out[i] = min(paths, key=_paper_key) if paths else None
     return out
 
@@ -670,7 +701,8 @@ def _paper_candidates(start: Pose, goal: Pose, length: float, r_min: float) -> l
     if not paths:
         paths = _family_paths(start, goal, length, r_min, r1, r3, grid=FINE_GRID_POINTS)
     if not paths:
-        paths = _varied_radius_paths(start, goal, length, r_min) or _nearly_coincident_paths(start, goal, length, r_min)
+        paths = (_varied_radius_paths(start, goal, length, r_min) or _wide_loop_paths(start, goal, length, r_min)
+                 or _nearly_coincident_paths(start, goal, length, r_min))
     return _dedupe(paths)
 
 
@@ -729,6 +761,34 @@ def _refine_smoothest(start: Pose, goal: Pose, length: float, r_min: float, best
     return found
 
 
+def _solve_one(start: Pose, goal: Pose, length: float, r_min: float, candidates: Sequence[DubinsPath]
+               ) -> Trajectory | None:
+    """:func:`solve_queries` of one validated, reachable query: the first search on floats
+    (:mod:`.scalar`, the same steps without numpy's per-call cost), the rest (finer grids, varied
+    radii) vectorised where that search finds nothing.  ``candidates``: its Dubins candidates."""
+    if _is_coincident(start, goal, r_min):
+        return min(_coincident_paths(start, length, r_min), key=_paper_key)
+    ftol = LENGTH_TOL * problem_scale(start, goal, length, r_min)
+    best = scalar.best_member(start, goal, length, r_min, ftol, _fixed_cut_list(GRID_POINTS),
+                              _interior_fraction_list(SUBDIVISIONS))
+    family_best = None if best is None else member_path(scalar.path_row(*best), r_min, length)
+    path = _paper_choice(start, goal, length, r_min, family_best, candidates)
+    if path is not None:
+        return path
+    return solve_queries(np.array([start]), np.array([goal]), np.array([length]), np.array([r_min]), None,
+                         [candidates])[0]
+
+
+@functools.lru_cache(maxsize=8)
+def _fixed_cut_list(grid: int) -> list[float]:
+    return _fixed_cut_points(grid).tolist()
+
+
+@functools.lru_cache(maxsize=4)
+def _interior_fraction_list(parts: int) -> list[float]:
+    return _interior_fractions(parts).tolist()
+
+
 def plan_all(start: object, goal: object, length: float, r_min: float = 1.0,
              objective: str = "paper") -> list[Trajectory]:
     """Every distinct valid path of exactly ``length`` metres the search finds.
@@ -768,10 +828,9 @@ def plan_with_reachability(start: object, goal: object, length: float, r_min: fl
                            objective: str = "paper") -> tuple[Trajectory, Reachability]:
     """:func:`plan`, and the reachable-length set the length was checked against (computed once)."""
     a, b, L, r = _validate(start, goal, length, r_min, objective)
-    reach, target, pieces, candidates = _checked_reachability(a, b, L, r)
+    reach, target, candidates = _checked_reachability(a, b, L, r)
     if objective == "paper":
-        (best,) = solve_queries(np.array([a]), np.array([b]), np.array([target]), np.array([r]), pieces,
-                                [candidates])
+        best = _solve_one(a, b, target, r, candidates)
     else:
         best = min(_smoothest_candidates(a, b, target, r), key=_smooth_key, default=None)
     if best is None:

@@ -381,7 +381,7 @@ def test_goal_a_nanoradian_off_the_start_circle_keeps_the_gap():
 
 def test_the_cached_reachable_set_is_the_computed_one():
     """The per-pair cache: the same answer as a fresh computation, keyed by the exact input (signed zeros
-    apart), with its shared pieces read-only."""
+    apart), with its candidates an immutable tuple."""
     from ccc_planner import reachability
 
     reachability._cached_reachable_lengths.cache_clear()
@@ -390,8 +390,7 @@ def test_the_cached_reachable_set_is_the_computed_one():
     again = reachability._reachable_lengths(Pose(-3.0, 1.0, math.pi / 4), Pose(0.0, 0.0, 0.0), 1.0)
     assert again[0] is first[0] and reachability._cached_reachable_lengths.cache_info().hits == 1
     fresh = reachability._cached_reachable_lengths.__wrapped__(tuple(a), tuple(b), 1.0, (1.0,) * 6)
-    assert fresh[0] == first[0] and np.array_equal(fresh[1], first[1], equal_nan=True) and fresh[2] == first[2]
-    assert not first[1].flags.writeable
+    assert fresh == first and isinstance(first[1], tuple)
     reachability._reachable_lengths(a, Pose(0.0, 0.0, -0.0), 1.0)
     assert reachability._cached_reachable_lengths.cache_info().misses == 2  # -0.0 is a pair of its own
     assert reachable_lengths(a, b, 2.0).r_min == 2.0

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from validator import assert_valid_path, check_path
+from validator import assert_valid_path, check_path, path_differences
 
 from ccc_planner import InvalidInputError, UnreachableLengthError, plan, plan_all, reachable_lengths
 from ccc_planner.batch import plan_batch
@@ -195,7 +195,7 @@ def test_plan_all_gives_distinct_valid_candidates_paper_first():
     for p in paths:
         assert_valid_path(p, EX1_A, ORIGIN, 12.45, 1.0)
         assert abs(abs(p.r1) - 1.0) < 1e-12 and abs(abs(p.r3) - 1.0) < 1e-12
-    assert plan(EX1_A, ORIGIN, 12.45, 1.0).to_dict() == paths[0].to_dict()
+    assert not path_differences(plan(EX1_A, ORIGIN, 12.45, 1.0), paths[0])  # plan searches on floats first
 
 
 def test_smoothest_maximises_the_smallest_radius():
@@ -232,7 +232,7 @@ def test_batch_gives_the_same_paths_as_plan():
             assert isinstance(result, UnreachableLengthError)
             continue
         assert not check_path(result, *args)
-        assert result.to_dict() == single.to_dict()
+        assert not path_differences(result, single)
 
 
 def test_batch_in_chunks_gives_the_same_paths_as_plan(monkeypatch):
@@ -249,4 +249,18 @@ def test_batch_in_chunks_gives_the_same_paths_as_plan(monkeypatch):
         if request["length"] == 5.0:
             continue
         single = plan(request["start"], request["goal"], request["length"], request["r_min"])
-        assert result.to_dict() == single.to_dict()
+        assert not path_differences(result, single)
+
+
+@pytest.mark.parametrize("above", [1e-9, 1e-6, 1e-4, 6e-4, 1e-3])
+def test_lengths_just_above_l2_with_the_goal_on_the_start_circle(above: float):
+    """Goal on the start's turning circle (l1 = l_m, l2 = l_m + 2 pi r_min): the +-r_min families are
+    degenerate just above l2 and the varied-radius grid missed these lengths (found by the plan/plan_batch
+    agreement test); a loop of radius (L - l_m) / 2 pi at an end serves them."""
+    a, b, r = (-6.073933334981113, -1.3689936294010452, 1.7209275751472215), (
+        -6.310747706329514, -1.0152193626862072, 2.600441840669634), 0.5
+    reach = reachable_lengths(a, b, r)
+    assert reach.reachability_class == "Oc" and math.isclose(reach.l2, reach.l_m + 2 * math.pi * r)
+    length = reach.l2 + above
+    for path in (plan(a, b, length, r), plan_batch([{"start": a, "goal": b, "length": length, "r_min": r}])[0]):
+        assert_valid_path(path, a, b, length, r)

@@ -97,3 +97,52 @@ def assert_valid_path(traj, start, goal, desired_length, r_min, tol=1e-9):
     """Fail with every problem found if ``traj`` is not a valid path."""
     problems = check_path(traj, start, goal, desired_length, r_min, tol)
     assert not problems, "invalid path:\n  " + "\n  ".join(problems)
+
+
+def path_differences(a, b, tol=1e-9):
+    """Where two paths' ``to_dict()`` differ by more than ``tol`` relative to the larger of 1 and the values
+    (numbers), or at all (words, counts, None): the paths of one query found by two searches (the float and
+    the vectorised one) agree to round-off, not to the bit.  ``[]`` if they agree."""
+    out: list[str] = []
+
+    def walk(x, y, where):
+        if isinstance(x, dict) and isinstance(y, dict):
+            if x.keys() != y.keys():
+                out.append(f"{where}: keys {sorted(x)} != {sorted(y)}")
+                return
+            for key in x:
+                walk(x[key], y[key], f"{where}.{key}")
+        elif isinstance(x, (list, tuple)) and isinstance(y, (list, tuple)):
+            if len(x) != len(y):
+                out.append(f"{where}: {len(x)} items != {len(y)}")
+                return
+            for i, (u, v) in enumerate(zip(x, y)):
+                walk(u, v, f"{where}[{i}]")
+        elif isinstance(x, float) and isinstance(y, float):
+            if math.isnan(x) and math.isnan(y) or x == y:
+                return
+            if not (abs(x - y) <= tol * max(1.0, abs(x), abs(y))):
+                out.append(f"{where}: {x!r} != {y!r}")
+        elif x != y:
+            out.append(f"{where}: {x!r} != {y!r}")
+
+    walk(a.to_dict(), b.to_dict(), "path")
+    return out
+
+
+def geometry_differences(a, b, scale, tol=1e-9):
+    """Where two paths differ as curves: word, segment count, each segment's start and end pose and length
+    (``tol`` relative to ``scale``, metres; headings in radians to ``tol``).  The family parameters (k, the
+    terminal radii of empty arcs) and the radius of a nearly straight arc are ill-conditioned in the curve;
+    they are left out.  ``[]`` if the curves agree."""
+    if a.word != b.word or len(a.segments) != len(b.segments):
+        return [f"word {a.word!r} ({len(a.segments)} segments) != {b.word!r} ({len(b.segments)})"]
+    out = []
+    for i, (s, t) in enumerate(zip(a.segments, b.segments)):
+        for name in ("start", "end"):
+            p, q = getattr(s, name), getattr(t, name)
+            if math.dist(p[:2], q[:2]) > tol * scale or abs(_wrap(p[2] - q[2])) > tol:
+                out.append(f"segment {i} {name}: {tuple(p)} != {tuple(q)}")
+        if abs(s.length - t.length) > tol * scale:
+            out.append(f"segment {i} length: {s.length!r} != {t.length!r}")
+    return out
