@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from typing import NamedTuple
 
 import numpy as np
@@ -85,9 +86,9 @@ class DubinsPath:
     goal: Pose
     variant: str = ""
 
-    @property
+    @cached_property
     def length(self) -> float:
-        """Total length in metres."""
+        """Total length in metres (computed once: a plan compares every candidate's length several times)."""
         return math.fsum(self.segment_lengths)
 
     @property

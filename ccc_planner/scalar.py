@@ -39,7 +39,10 @@ _atan2, _asin, _hypot = math.atan2, math.asin, math.hypot
 
 
 class Family(NamedTuple):
-    """One family's fixed quantities as floats: the fields of :class:`ccc_planner.ccc.FamilyGeometry`."""
+    """One family's fixed quantities as floats: the fields of :class:`ccc_planner.ccc.FamilyGeometry`, then
+    ``p1, q1`` = (cos, sin) of the turn from the direction n of o3 - o1 to the start heading's frame
+    (``p1 = n . (cos alpha, sin alpha)``, ``q1 = n x (cos alpha, sin alpha)``), ``p3, q3`` the same for the
+    goal heading: :func:`_arcs` works in the frame of n and needs no rotation into the plane."""
 
     ax: float
     ay: float
@@ -70,6 +73,10 @@ class Family(NamedTuple):
     psi_b_bar: float
     touch: float
     exists: bool
+    p1: float
+    q1: float
+    p3: float
+    q3: float
 
 
 class Member(NamedTuple):
@@ -128,7 +135,9 @@ def family(start: Pose, goal: Pose, r1: float, r3: float) -> Family:
     abs_r1, abs_r3 = abs(r1), abs(r3)
     return Family(ax, ay, alpha, bx, by, beta, r1, r3, o1x, o1y, o3x, o3y, nx, ny, a_bar, b_bar, c_bar, psi,
                   cos_alpha, sin_alpha, cos_beta, sin_beta, abs_r1, abs_r3, _sign(r1), _sign(r3), psi * b_bar,
-                  1e-12 * (1.0 + abs_r1 + abs_r3 + c_bar), exists)
+                  1e-12 * (1.0 + abs_r1 + abs_r3 + c_bar), exists,
+                  nx * cos_alpha + ny * sin_alpha, ny * cos_alpha - nx * sin_alpha,
+                  nx * cos_beta + ny * sin_beta, ny * cos_beta - nx * sin_beta)
 
 
 def _cos_sin_offset(pole: float, offset: float) -> tuple[float, float]:
@@ -138,11 +147,12 @@ def _cos_sin_offset(pole: float, offset: float) -> tuple[float, float]:
 
 
 def _arcs(f: Family, ck: float, sk: float, loop1: bool, loop3: bool) -> tuple:
-    """Normals w1, w3 at c1, c2, middle curvature, arc angles and lengths, total length (metres; ``inf``
-    where the family does not exist, the straight runs backwards or a denominator vanishes): ``ccc._arcs``
-    and ``ccc._middle_arc`` in one function (a Python call costs as much as ten float operations)."""
-    (_, _, _, _, _, _, r1, r3, _, _, _, _, nx, ny, ab, _, cb, psi, ca, sa, cbe, sbe, abs_r1, abs_r3,
-     sign_r1, sign_r3, psi_b_bar, touch, exists) = f
+    """Normals n1, n3 at c1, c2 (in the frame of o3 - o1), middle curvature, arc angles and lengths, total
+    length (metres; ``inf`` where the family does not exist, the straight runs backwards or a denominator
+    vanishes): ``ccc._arcs`` and ``ccc._middle_arc`` in one function (a Python call costs as much as ten
+    float operations), in the frame of o3 - o1 (angles and cross products do not change under a rotation)."""
+    (_, _, _, _, _, _, r1, r3, _, _, _, _, _, _, ab, _, cb, psi, _, _, _, _, abs_r1, abs_r3,
+     sign_r1, sign_r3, psi_b_bar, touch, exists, p1, q1, p3, q3) = f
     abk, cbk = ab * ck, cb * ck
     den1, den3 = cb + abk, cb - abk
     pbs = psi_b_bar * sk
@@ -153,32 +163,30 @@ def _arcs(f: Family, ck: float, sk: float, loop1: bool, loop3: bool) -> tuple:
     except ZeroDivisionError:
         nan = math.nan
         return nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, math.inf
-    w1x, w1y = nx * n1x - ny * n1y, ny * n1x + nx * n1y
-    w3x, w3y = nx * n3x - ny * n3y, ny * n3x + nx * n3y
-    # terminal arc angles: unsigned, round-off near 0 or 2 pi snapped to 0 (ccc._unsigned_from_half_turn)
-    phi1 = sign_r1 * _atan2(-(w1x * ca + w1y * sa), w1y * ca - w1x * sa)
+    # terminal arc angles: the normals turned into the start's / goal's frame; unsigned, round-off near 0 or
+    # 2 pi snapped to 0 (ccc._terminal_arc_angles, ccc._unsigned_from_half_turn)
+    phi1 = sign_r1 * _atan2(q1 * n1y - p1 * n1x, q1 * n1x + p1 * n1y)
     if phi1 < 0.0:
         phi1 += TWO_PI
     if phi1 < ANGLE_SNAP or phi1 > _TOP:
         phi1 = TWO_PI if loop1 else 0.0
-    phi3 = -sign_r3 * _atan2(-(w3x * cbe + w3y * sbe), w3y * cbe - w3x * sbe)
+    phi3 = -sign_r3 * _atan2(q3 * n3y - p3 * n3x, q3 * n3x + p3 * n3y)
     if phi3 < 0.0:
         phi3 += TWO_PI
     if phi3 < ANGLE_SNAP or phi3 > _TOP:
         phi3 = TWO_PI if loop3 else 0.0
-    # the middle arc from its chord c2 - c1 and the tangent at c1 (w1 turned by -pi/2)
-    chl_x = 2.0 * cb + (r1 * n1x - r3 * n3x)
-    chl_y = r1 * n1y - r3 * n3y
-    chx, chy = nx * chl_x - ny * chl_y, ny * chl_x + nx * chl_y
+    # the middle arc from its chord c2 - c1 and the tangent at c1 (n1 turned by -pi/2)
+    chx = 2.0 * cb + (r1 * n1x - r3 * n3x)
+    chy = r1 * n1y - r3 * n3y
     chord = _hypot(chx, chy)
-    dot = w1y * chx - w1x * chy
+    dot = n1y * chx - n1x * chy
     forward = dot >= 0.0
     if chord <= touch:  # c1 = c2: no middle arc
         phi2 = len2 = 0.0
     elif kappa2 == 0.0:  # a straight; backwards it is infinitely long
         phi2, len2 = 0.0, (chord if forward else math.inf)
     else:
-        cross = w1y * chy + w1x * chx
+        cross = n1y * chy + n1x * chx
         phi2 = 2.0 * _atan2(cross if kappa2 >= 0.0 else -cross, dot)
         if phi2 < 0.0:
             phi2 += TWO_PI
@@ -200,7 +208,7 @@ def _arcs(f: Family, ck: float, sk: float, loop1: bool, loop3: bool) -> tuple:
     length = len1 + len2 + len3
     if not (exists and length < math.inf):
         length = math.inf
-    return w1x, w1y, w3x, w3y, kappa2, phi1, phi2, phi3, len1, len2, len3, length
+    return n1x, n1y, n3x, n3y, kappa2, phi1, phi2, phi3, len1, len2, len3, length
 
 
 def _length_near(f: Family, iv: _Interval, offset: float) -> float:
@@ -222,7 +230,10 @@ def evaluate(f: Family, index: int, pole: float, offset: float, loop1: bool, loo
 
 def _member(f: Family, index: int, pole: float, offset: float, loop1: bool, loop3: bool, parts: tuple) -> Member:
     """:func:`evaluate` from the :func:`_arcs` of the member."""
-    w1x, w1y, w3x, w3y, kappa2, phi1, phi2, phi3, len1, len2, len3, length = parts
+    n1x, n1y, n3x, n3y, kappa2, phi1, phi2, phi3, len1, len2, len3, length = parts
+    nx, ny = f.nx, f.ny  # the unit normals w1, w3 in the plane
+    w1x, w1y = nx * n1x - ny * n1y, ny * n1x + nx * n1y
+    w3x, w3y = nx * n3x - ny * n3y, ny * n3x + nx * n3y
     c1x, c1y = f.o1x - f.r1 * w1x, f.o1y - f.r1 * w1y
     c2x, c2y = f.o3x - f.r3 * w3x, f.o3y - f.r3 * w3y
     return Member(index, pole, offset, loop1, loop3, pole + offset, c1x, c1y, c2x, c2y, math.atan2(-w1x, w1y),

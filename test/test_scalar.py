@@ -37,7 +37,7 @@ def test_family_is_the_vectorised_family(ax, ay, at, bx, by, bt, r, signs):
     f = scalar.family(a, b, signs[0] * r, signs[1] * r)
     g = _vector_family(a, b, signs[0] * r, signs[1] * r)
     assert f.exists == bool(g.exists[0])
-    for name in scalar.Family._fields[:-1]:
+    for name in scalar.Family._fields[:scalar.Family._fields.index("exists")]:
         assert _close(getattr(f, name), float(getattr(g, name)[0]), 1e-12), name
 
 
