@@ -104,17 +104,21 @@ class NodeProcess:
 
 
 class _Stamped:
-    """Subscription that records ``(perf_counter at receipt, message)``."""
+    """Subscription that records ``(perf_counter at receipt, message)`` (the message ``None`` unless
+    ``keep_messages``: 10^4 kept Paths are 2.5 million PoseStamped objects, whose garbage-collector passes
+    would stall this process's executor and count as the node's latency)."""
 
-    def __init__(self, node: Any, msg_type: type, topic: str, qos: Any, raw: bool = False) -> None:
+    def __init__(self, node: Any, msg_type: type, topic: str, qos: Any, raw: bool = False,
+                 keep_messages: bool = True) -> None:
         self.items: list[tuple[float, Any]] = []
         self._lock = threading.Lock()
+        self._keep = keep_messages
         self.sub = node.create_subscription(msg_type, topic, self._cb, qos, raw=raw)
 
     def _cb(self, msg: Any) -> None:
-        t = time.perf_counter()
+        t = time.perf_counter()  # after rclpy deserialized the message
         with self._lock:
-            self.items.append((t, msg))
+            self.items.append((t, msg if self._keep else None))
 
     def count(self) -> int:
         with self._lock:
@@ -156,8 +160,8 @@ def run(quick: bool = False, n_requests: int | None = None) -> dict[str, Any]:
                               durability=DurabilityPolicy.VOLATILE)
             # the serialized path too (raw): its arrival is the node's latency without this process's own
             # Python deserialization of ~250 PoseStamped (a C++ subscriber such as a controller pays ~nothing)
-            raw_paths = _Stamped(env.probe, Path, f"{ns}/path", deep, raw=True)
-            paths = _Stamped(env.probe, Path, f"{ns}/path", deep)
+            raw_paths = _Stamped(env.probe, Path, f"{ns}/path", deep, raw=True, keep_messages=False)
+            paths = _Stamped(env.probe, Path, f"{ns}/path", deep, keep_messages=False)
             trajs = _Stamped(env.probe, CCCTrajectory, f"{ns}/trajectory", deep)
             up = wait_for(lambda: paths.sub.get_publisher_count() > 0, 30.0)
             assert up, "node did not come up:\n" + node.log_text()

@@ -20,6 +20,7 @@ There is no tf2 here, so nothing is transformed.
 
 from __future__ import annotations
 
+import functools
 import math
 import struct
 from collections.abc import Iterable, Sequence
@@ -375,14 +376,20 @@ def _marker(header: Header, ns: str, marker_id: int, marker_type: int, color: Co
 
 
 def _circle_points(center: Sequence[float], radius: float) -> list[Point]:
-    n = CIRCLE_MARKER_POINTS - 1
-    return [
-        Point(
-            x=float(center[0] + radius * math.cos(2 * math.pi * i / n)),
-            y=float(center[1] + radius * math.sin(2 * math.pi * i / n)),
-        )
-        for i in range(n + 1)
-    ]
+    """``CIRCLE_MARKER_POINTS`` points (metres) closing the circle, a new list of shared ``Point`` messages:
+    a node replanning one start and goal for new lengths draws the same terminal circles every time, and
+    building 73 Points costs about 0.1 ms (they are only serialized, never changed)."""
+    return list(_cached_circle_points(float(center[0]), float(center[1]), float(radius)))
+
+
+@functools.lru_cache(maxsize=32)
+def _cached_circle_points(cx: float, cy: float, radius: float) -> tuple[Point, ...]:
+    return tuple(Point(x=cx + radius * c, y=cy + radius * s) for c, s in _UNIT_CIRCLE)
+
+
+#: cos and sin of the ``CIRCLE_MARKER_POINTS`` angles 2 pi i / (n - 1), i = 0 .. n - 1 (the last closes it).
+_UNIT_CIRCLE = tuple((math.cos(2 * math.pi * i / (CIRCLE_MARKER_POINTS - 1)),
+                      math.sin(2 * math.pi * i / (CIRCLE_MARKER_POINTS - 1))) for i in range(CIRCLE_MARKER_POINTS))
 
 
 def markers_from_trajectory(traj: Trajectory, header: Header) -> MarkerArray:
