@@ -497,27 +497,48 @@ def member_trajectories(g: FamilyGeometry, m: FamilyMember, index, r_mins, desir
 
 
 def member_path(row: tuple, r_min: float, desired_length: float) -> Trajectory:
-    """The path of one member from its ``_PATH_GEOMETRY`` + ``_PATH_MEMBER`` fields (floats)."""
+    """The path of one member from its ``_PATH_GEOMETRY`` + ``_PATH_MEMBER`` fields (floats).
+
+    :func:`assemble` inlined, with each piece's letter and curvature known: a batch builds one path per
+    query, and this was a fifth of its time."""
     (ax, ay, alpha, bx, by, beta, r1, r3, o1x, o1y, o3x, o3y,
      k, c1x, c1y, c2x, c2y, theta1, theta2, kappa2, phi1, phi2, phi3, len1, len2, len3) = row
-    start, goal = Pose(ax, ay, alpha), Pose(bx, by, beta)
+    start, goal = _new_tuple(Pose, (ax, ay, alpha)), _new_tuple(Pose, (bx, by, beta))
     # an arc whose turn angle is below the snap (1e-10 rad) is a straight to within 1e-10 of its length
     r2 = math.inf if kappa2 == 0.0 or phi2 == 0.0 else 1.0 / kappa2
     if r_min * (1 - 1e-9) < abs(r2) < r_min:
         r2 = math.copysign(r_min, r2)  # on the curvature limit |r2| = r_min by construction
-    p1 = Pose(c1x, c1y, theta1)
-    p2 = Pose(c2x, c2y, theta2)
+    p1 = _new_tuple(Pose, (c1x, c1y, theta1))
+    p2 = _new_tuple(Pose, (c2x, c2y, theta2))
     pieces: list[Segment] = []
+    letters: list[str] = []
+    curvatures: list[float] = []
     if len1 > 0.0:
-        pieces.append(Segment(r1, (o1x, o1y), start, p1, phi1, len1))
+        pieces.append(_new_tuple(Segment, (r1, (o1x, o1y), start, p1, phi1, len1)))
+        letters.append("L" if r1 > 0 else "R")
+        curvatures.append(1.0 / r1)
     if len2 > 0.0:
         if math.isinf(r2):
-            pieces.append(Segment(None, None, p1, Pose(c2x, c2y, theta1), 0.0, len2))
+            pieces.append(_new_tuple(Segment, (None, None, p1, _new_tuple(Pose, (c2x, c2y, theta1)), 0.0, len2)))
+            letters.append("S")
+            curvatures.append(0.0)
         else:
-            pieces.append(Segment(r2, turning_center(p1, r2), p1, p2, phi2, len2))
+            pieces.append(_new_tuple(Segment, (r2, turning_center(p1, r2), p1, p2, phi2, len2)))
+            letters.append("L" if r2 > 0 else "R")
+            curvatures.append(1.0 / r2)
     if len3 > 0.0:
-        pieces.append(Segment(r3, (o3x, o3y), p2, goal, phi3, len3))
-    return assemble(pieces, start, goal, desired_length, r_min, r1, r2, r3, k)
+        pieces.append(_new_tuple(Segment, (r3, (o3x, o3y), p2, goal, phi3, len3)))
+        letters.append("L" if r3 > 0 else "R")
+        curvatures.append(1.0 / r3)
+    changeovers = tuple((seg.start.x, seg.start.y) for seg, before, after in
+                        zip(pieces[1:], curvatures, curvatures[1:]) if after != before)
+    total = math.fsum([seg.length for seg in pieces])
+    return _new_tuple(Trajectory, ("".join(letters), tuple(pieces), start, goal, total, desired_length, r_min,
+                                   r1, r2, r3, k, changeovers))
+
+
+#: ``tuple.__new__``: a named tuple from a tuple, without the Python frame of its ``__new__``.
+_new_tuple = tuple.__new__
 
 
 def assemble(pieces: list[Segment], start: Pose, goal: Pose, desired_length: float, r_min: float,

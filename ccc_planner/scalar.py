@@ -24,7 +24,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-from .ccc import COS_K_ZERO, HALF_PI
+from .ccc import COS_K_ZERO, HALF_PI, _new_tuple
 from .geometry import ANGLE_SNAP, TWO_PI, Pose, normal_gap
 
 #: Terminal-radius signs (r1, r3) of the four families of the paper's strategies (both searches' order).
@@ -384,10 +384,6 @@ def _intervals(f: Family, target: float, r_min: float, fixed: list[float]) -> li
         out.append(_new_tuple(_Interval, (pole, side, lo - pole, hi - pole, len_lo - target, len_hi - target,
                                           loop1, loop3)))
     return out
-
-
-#: ``tuple.__new__``: builds a named tuple from a tuple without the Python frame of its ``__new__``.
-_new_tuple = tuple.__new__
 
 
 def _grid_point(f: Family, k: float) -> tuple[float, float, float, bool]:
