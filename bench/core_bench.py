@@ -212,7 +212,7 @@ def profile_solve(cases: list[Case], top: int = 15) -> dict[str, Any]:
 def run(quick: bool = False, profile: bool = True, full_batch: bool = False) -> dict[str, Any]:
     """All core benchmarks; returns a JSON-ready dict (see ``bench/run.py`` for the table)."""
     warnings.simplefilter("ignore", RuntimeWarning)
-    n_paper, n_smooth = (300, 30) if quick else (2000, 200)
+    n_paper, n_smooth = (300, 300) if quick else (2000, 2000)
     out: dict[str, Any] = {"quick": quick}
     t0 = time.perf_counter()
     paper_cases = reachable_cases(n_paper, seed=101)

@@ -46,7 +46,7 @@ def core_rows(core: dict[str, Any]) -> list[dict]:
     rows.append(_row("solve paper p99", "<= 2", sp["p99_ms"], "ms", sp["p99_ms"] <= 2.0))
     rows.append(_row("solve paper max", "-", sp["max_ms"], "ms", None))
     ss = core["single_smoothest"]
-    note = f"{ss['n']} cases only (slow objective); {ss['invalid']} invalid, {ss['errors']} exceptions"
+    note = f"{ss['n']} cases; {ss['invalid']} invalid, {ss['errors']} exceptions"
     rows.append(_row("solve smoothest median", "<= 0.5", ss["median_ms"], "ms", ss["median_ms"] <= 0.5, note))
     rows.append(_row("solve smoothest p99", "<= 2", ss["p99_ms"], "ms", ss["p99_ms"] <= 2.0))
     rows.append(_row("solve smoothest max", "-", ss["max_ms"], "ms", None))

@@ -263,17 +263,25 @@ def dubins_candidates(start: Pose, goal: Pose, r_min: float) -> list[DubinsPath]
         InvalidInputError: a NaN / infinite coordinate or ``r_min <= 0``.
     """
     start, goal, r_min = _validated(start, goal, r_min)
+    out = []
+    for index, lengths in candidate_pieces(start, goal, r_min):
+        word, _, variant = CANDIDATE_NAMES[index].partition("_")
+        out.append(DubinsPath(word, lengths, r_min, start, goal, variant))
+    return out
+
+
+def candidate_pieces(start: Pose, goal: Pose, r_min: float) -> list[tuple[int, tuple[float, float, float]]]:
+    """The piece lengths (metres) of every candidate that exists, with its index into ``CANDIDATE_NAMES``, in
+    that order: :func:`dubins_candidates` of validated input without building the paths."""
     a, b = _local_poses(start, goal)
     scale = _scale(start, goal, r_min)
     out = []
-    for word in WORDS:
-        if word[1] == "S":
-            lengths = _csc_lengths(word, a, b, r_min, scale)
-            if lengths is not None:
-                out.append(DubinsPath(word, lengths, r_min, start, goal))
-        else:
-            for variant, lengths in zip(("short", "long"), _ccc_lengths(word, a, b, r_min, scale)):
-                out.append(DubinsPath(word, lengths, r_min, start, goal, variant))
+    for index, word in enumerate(WORDS[:4]):
+        lengths = _csc_lengths(word, a, b, r_min, scale)
+        if lengths is not None:
+            out.append((index, lengths))
+    for index, word in ((4, "LRL"), (6, "RLR")):
+        out += [(index + i, lengths) for i, lengths in enumerate(_ccc_lengths(word, a, b, r_min, scale))]
     return out
 
 

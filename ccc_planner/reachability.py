@@ -50,6 +50,7 @@ from .dubins import (
     _pick_shortest,
     _scale_np,
     _validated_arrays,
+    candidate_pieces,
     dubins_candidates,
 )
 from .geometry import TWO_PI, Pose, as_pose, nonnegative_finite, positive_finite
@@ -155,9 +156,29 @@ def _reachable_lengths(start: Pose, goal: Pose, r_min: float) -> tuple[Reachabil
 @functools.lru_cache(maxsize=REACHABILITY_CACHE_SIZE)
 def _cached_reachable_lengths(start: tuple, goal: tuple, r_min: float, signs: tuple
                               ) -> tuple[Reachability, tuple[DubinsPath, ...]]:
-    start, goal = Pose(*start), Pose(*goal)
+    return uncached_reachable_lengths(Pose(*start), Pose(*goal), r_min)
+
+
+def uncached_reachable_lengths(start: Pose, goal: Pose, r_min: float
+                               ) -> tuple[Reachability, tuple[DubinsPath, ...]]:
+    """:func:`reachable_lengths` of validated input and its Dubins candidates, not cached (for searches over
+    r_min that would only flush the cache)."""
     candidates = tuple(dubins_candidates(start, goal, r_min))
-    return _reachability_of(start, goal, r_min, _classify(start, goal, r_min, candidates), candidates), candidates
+    pieces = [(CANDIDATE_NAMES.index(c.word if c.is_csc else f"{c.word}_{c.variant}"), c.segment_lengths)
+              for c in candidates]
+    return _reachability_of(start, goal, r_min, _classify(start, goal, r_min, pieces), candidates), candidates
+
+
+def reachable_intervals_of(start: Pose, goal: Pose, r_min: float) -> tuple[tuple[float, float], ...]:
+    """``reachable_lengths(start, goal, r_min).intervals`` (metres) of validated input, without the
+    :class:`Reachability` and its Dubins paths (a search over r_min asks for thousands)."""
+    pieces = candidate_pieces(start, goal, r_min)
+    v = _classify(start, goal, r_min, pieces)
+    l_m = math.fsum(dict(pieces)[v.shortest_index])
+    cls = CLASS_NAMES[v.class_code]
+    if cls not in ("coincident", "Oc"):
+        return ((l_m, math.inf),)
+    return length_intervals(l_m, v.l1, v.l2, v.has_gap, cls == "coincident", r_min)
 
 
 class _Classification(NamedTuple):
@@ -186,14 +207,16 @@ def _reachability_of(start: Pose, goal: Pose, r_min: float, v: _Classification,
     return Reachability("Oc", (), shortest, l_m, max(v.l1, l_m), v.l2, intervals, r_min)
 
 
-def _classify(start: Pose, goal: Pose, r: float, candidates: Sequence[DubinsPath]) -> _Classification:
-    """The class, sets O1-O5 and Chen's l1, l2 of one pair (metres) from its Dubins ``candidates``: the steps
+def _classify(start: Pose, goal: Pose, r: float, existing: Sequence[tuple[int, tuple[float, float, float]]]
+              ) -> _Classification:
+    """The class, sets O1-O5 and Chen's l1, l2 of one pair (metres) from the piece lengths of its Dubins
+    candidates (``existing``: (index into ``CANDIDATE_NAMES``, pieces) of the words that exist): the steps
     of the vectorised :func:`_intervals_and_pieces` on Python floats (a numpy call costs more than a float
     operation many times over; one pair took ~0.25 ms there).  A missing word has no pieces (``nan``)."""
     nan = math.nan
     pieces = [(nan, nan, nan)] * len(CANDIDATE_NAMES)
-    for c in candidates:
-        pieces[CANDIDATE_NAMES.index(c.word if c.is_csc else f"{c.word}_{c.variant}")] = c.segment_lengths
+    for index, lengths in existing:
+        pieces[index] = lengths
     totals = [p0 + p1 + p2 for p0, p1, p2 in pieces]
     finite = [math.inf if t != t else t for t in totals]
     scale = max(r, math.hypot(goal.x - start.x, goal.y - start.y))

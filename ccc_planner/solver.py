@@ -59,7 +59,13 @@ from .ccc import (
 from .dubins import DubinsPath, candidate_segment_lengths, dubins_candidates
 from .errors import InvalidInputError, PlanningFailure, UnreachableLengthError
 from .geometry import TWO_PI, Pose, Segment, Trajectory, arc_segment, as_pose, nonnegative_finite, positive_finite
-from .reachability import Reachability, _reachable_lengths, snap_length
+from .reachability import (
+    Reachability,
+    _reachable_lengths,
+    reachable_intervals_of,
+    snap_length,
+    uncached_reachable_lengths,
+)
 from .scalar import LOOP_MARGIN, SIGN_PAIRS
 
 OBJECTIVES = ("paper", "smoothest")
@@ -723,10 +729,96 @@ def _varied_radius_paths(start: Pose, goal: Pose, length: float, r_min: float, c
     return _family_paths(start, goal, length, r_min, r1, r3, grid=24)
 
 
+def _reachable_margin(start: Pose, goal: Pose, length: float, radius: float) -> float:
+    """How deep ``length`` lies inside the reachable set for minimum turning radius ``radius`` (metres): the
+    distance to the nearest end of its interval, or minus the distance to the set when outside."""
+    intervals = reachable_intervals_of(start, goal, radius)
+    outside = math.inf
+    for lo, hi in intervals:
+        if lo <= length <= hi:
+            return min(length - lo, hi - length)
+        outside = min(outside, lo - length if length < lo else length - hi)
+    return -outside
+
+
+#: :func:`largest_radius` looks no further than this times the problem's scale (a straight at the straight's
+#: length is reachable with any radius; far beyond the scale the pair would count as coincident).
+LARGEST_RADIUS_FACTOR = 1e6
+
+
+def largest_radius(start: Pose, goal: Pose, length: float, r_min: float) -> float | None:
+    """The largest radius rho >= ``r_min`` (metres, to 1e-9 relative or until ``length`` lies within 1e-9 of
+    the scale of an end of the set; rounded down) such that ``length`` is reachable with minimum turning radius
+    rho; ``None`` if ``length`` is not reachable with ``r_min`` itself.
+
+    A path whose curvature is bounded by 1/rho2 is bounded by 1/rho1 for rho1 < rho2, so the reachable sets
+    shrink as rho grows and a length's membership changes once: rho is found by bracketing (doubling) and
+    Illinois regula falsi on :func:`_reachable_margin` (about seven reachable sets).  The paper's theorems
+    give, for every length of the set, a CCC path whose radii are all >= rho, so no CCC path of this length
+    has a larger smallest radius.
+    """
+    lo, f_lo = r_min, _reachable_margin(start, goal, length, r_min)
+    if f_lo < 0.0:
+        return None
+    scale = problem_scale(start, goal, length, r_min)
+    if f_lo <= 1e-9 * scale and _reachable_margin(start, goal, length, r_min * (1.0 + 1e-6)) < 0.0:
+        return r_min  # at an end of the set (l_m, l1, l2) that moves past the length as the radius grows
+    hi, f_hi = lo, f_lo
+    while True:  # bracket the change: double until the length is no longer reachable
+        if 2.0 * hi > LARGEST_RADIUS_FACTOR * scale:
+            return lo  # reachable with every radius tried: the goal straight ahead at the straight's length
+        hi, f_hi = 2.0 * hi, _reachable_margin(start, goal, length, 2.0 * hi)
+        if f_hi < 0.0:
+            break
+        lo, f_lo = hi, f_hi
+    x_lo, x_hi, depth = lo, hi, f_lo  # depth: the true margin at x_lo (f_lo may be weighted down)
+    side = 0
+    for _ in range(200):
+        if x_hi - x_lo <= 1e-9 * x_lo or depth <= 1e-9 * scale:
+            break
+        x = x_hi - f_hi * (x_hi - x_lo) / (f_hi - f_lo)
+        if not x_lo < x < x_hi:
+            x = 0.5 * (x_lo + x_hi)
+        f = _reachable_margin(start, goal, length, x)
+        if f >= 0.0:
+            x_lo, f_lo, depth = x, f, f
+            if side == -1:
+                f_hi *= 0.5  # Illinois: the end that stayed twice is weighted down
+            side = -1
+        else:
+            x_hi, f_hi = x, f
+            if side == 1:
+                f_lo *= 0.5
+            side = 1
+    return max(r_min, x_lo)
+
+
+def _smoothest_path(start: Pose, goal: Pose, length: float, r_min: float) -> Trajectory | None:
+    """The path of ``length`` metres with the largest smallest radius (``None`` where the search fails):
+    the paper-objective path for minimum radius :func:`largest_radius`, its ``r_min`` the caller's."""
+    if _is_coincident(start, goal, r_min):
+        return None  # one full loop of radius length / 2 pi (or the empty path): the coincident candidates
+    radius = largest_radius(start, goal, length, r_min)
+    if radius is None:
+        return None
+    reach, candidates = uncached_reachable_lengths(start, goal, radius)
+    if not reach.contains(length):
+        return None
+    try:
+        path = _solve_one(start, goal, snap_length(reach.intervals, length), radius, candidates)
+    except PlanningFailure:
+        return None
+    if path is None or path.min_abs_radius < r_min:
+        return None
+    return path._replace(r_min=r_min, desired_length=length)
+
+
 def _smoothest_candidates(start: Pose, goal: Pose, length: float, r_min: float) -> list[Trajectory]:
     paths = _paper_candidates(start, goal, length, r_min)
     if _is_coincident(start, goal, r_min):
         return paths
+    best = _smoothest_path(start, goal, length, r_min)
+    paths += [] if best is None else [best]
     paths += _varied_radius_paths(start, goal, length, r_min)
     if paths:
         best = min(paths, key=_smooth_key)
@@ -832,7 +924,9 @@ def plan_with_reachability(start: object, goal: object, length: float, r_min: fl
     if objective == "paper":
         best = _solve_one(a, b, target, r, candidates)
     else:
-        best = min(_smoothest_candidates(a, b, target, r), key=_smooth_key, default=None)
+        best = _smoothest_path(a, b, target, r)
+        if best is None:  # coincident poses, or the exact search failed: the candidates' best
+            best = min(_smoothest_candidates(a, b, target, r), key=_smooth_key, default=None)
     if best is None:
         raise PlanningFailure(f"no CCC path of length {L!r} found from {a} to {b} (r_min {r}) although reachable")
     return _as_desired(best, L), reach

@@ -264,3 +264,32 @@ def test_lengths_just_above_l2_with_the_goal_on_the_start_circle(above: float):
     length = reach.l2 + above
     for path in (plan(a, b, length, r), plan_batch([{"start": a, "goal": b, "length": length, "r_min": r}])[0]):
         assert_valid_path(path, a, b, length, r)
+
+
+@settings(max_examples=60, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@given(a=poses, b=poses, r=st.floats(0.3, 3.0), extra=st.floats(0.0, 30.0))
+def test_smoothest_radius_is_the_largest_that_reaches_the_length(a, b, r, extra):
+    """``largest_radius`` is where the length leaves the reachable sets: reachable at rho, not a little above;
+    the smoothest path's smallest radius is rho, and no candidate of ``plan_all`` has a larger one."""
+    from ccc_planner.geometry import Pose
+    from ccc_planner.solver import LARGEST_RADIUS_FACTOR, largest_radius, problem_scale
+
+    length = reachable_lengths(a, b, r).nearest_above(reachable_lengths(a, b, r).l_m + extra)
+    rho = largest_radius(Pose(*a), Pose(*b), length, r)
+    assert rho is not None and rho >= r
+    assert reachable_lengths(a, b, rho).contains(length)
+    if 2 * rho <= LARGEST_RADIUS_FACTOR * problem_scale(a, b, length, r):  # else: reachable with any radius
+        assert not reachable_lengths(a, b, rho * (1 + 1e-6)).contains(length, tol=0.0)
+    smooth = plan(a, b, length, r, objective="smoothest")
+    assert_valid_path(smooth, a, b, length, r)
+    assert smooth.min_abs_radius >= rho * (1 - 1e-9) and smooth.r_min == r
+    for other in plan_all(a, b, length, r, objective="smoothest")[:5]:
+        assert smooth.min_abs_radius >= other.min_abs_radius - 1e-9
+
+
+def test_smoothest_examples_of_the_paper():
+    """Example 1 (L = 11.152) and Example 2 (L = 44.5): the smallest radius is the largest possible (the grid
+    search of r1, r3 that this replaced found 1.2396 and 8.9586 m)."""
+    for a, length, rho in ((EX1_A, 11.152, 1.3292587), (EX2_A, 44.5, 9.4793033)):
+        smooth = planned(a, ORIGIN, length, objective="smoothest")
+        assert math.isclose(smooth.min_abs_radius, rho, rel_tol=1e-6)
