@@ -741,15 +741,18 @@ def _reachable_margin(start: Pose, goal: Pose, length: float, radius: float) -> 
     return -outside
 
 
+#: :func:`largest_radius` stops when the length lies this close (relative to the problem's scale) to an end of
+#: the set: a tenth of the length tolerance, so the Dubins path at that end is a path of the length.
+RADIUS_DEPTH_TOL = 1e-11
 #: :func:`largest_radius` looks no further than this times the problem's scale (a straight at the straight's
 #: length is reachable with any radius; far beyond the scale the pair would count as coincident).
 LARGEST_RADIUS_FACTOR = 1e6
 
 
 def largest_radius(start: Pose, goal: Pose, length: float, r_min: float) -> float | None:
-    """The largest radius rho >= ``r_min`` (metres, to 1e-9 relative or until ``length`` lies within 1e-9 of
-    the scale of an end of the set; rounded down) such that ``length`` is reachable with minimum turning radius
-    rho; ``None`` if ``length`` is not reachable with ``r_min`` itself.
+    """The largest radius rho >= ``r_min`` (metres; until ``length`` lies within ``RADIUS_DEPTH_TOL`` of the
+    scale of an end of the set, or to 1e-12 relative; rounded down) such that ``length`` is reachable with
+    minimum turning radius rho; ``None`` if ``length`` is not reachable with ``r_min`` itself.
 
     A path whose curvature is bounded by 1/rho2 is bounded by 1/rho1 for rho1 < rho2, so the reachable sets
     shrink as rho grows and a length's membership changes once: rho is found by bracketing (doubling) and
@@ -761,7 +764,7 @@ def largest_radius(start: Pose, goal: Pose, length: float, r_min: float) -> floa
     if f_lo < 0.0:
         return None
     scale = problem_scale(start, goal, length, r_min)
-    if f_lo <= 1e-9 * scale and _reachable_margin(start, goal, length, r_min * (1.0 + 1e-6)) < 0.0:
+    if f_lo <= RADIUS_DEPTH_TOL * scale and _reachable_margin(start, goal, length, r_min * (1.0 + 1e-6)) < 0.0:
         return r_min  # at an end of the set (l_m, l1, l2) that moves past the length as the radius grows
     hi, f_hi = lo, f_lo
     while True:  # bracket the change: double until the length is no longer reachable
@@ -774,7 +777,7 @@ def largest_radius(start: Pose, goal: Pose, length: float, r_min: float) -> floa
     x_lo, x_hi, depth = lo, hi, f_lo  # depth: the true margin at x_lo (f_lo may be weighted down)
     side = 0
     for _ in range(200):
-        if x_hi - x_lo <= 1e-9 * x_lo or depth <= 1e-9 * scale:
+        if x_hi - x_lo <= 1e-12 * x_lo or depth <= RADIUS_DEPTH_TOL * scale:
             break
         x = x_hi - f_hi * (x_hi - x_lo) / (f_hi - f_lo)
         if not x_lo < x < x_hi:
@@ -795,7 +798,8 @@ def largest_radius(start: Pose, goal: Pose, length: float, r_min: float) -> floa
 
 def _smoothest_path(start: Pose, goal: Pose, length: float, r_min: float) -> Trajectory | None:
     """The path of ``length`` metres with the largest smallest radius (``None`` where the search fails):
-    the paper-objective path for minimum radius :func:`largest_radius`, its ``r_min`` the caller's."""
+    for minimum radius :func:`largest_radius`, the Dubins path of that length (the length is at an end of the
+    set) or else the paper-objective path; its ``r_min`` the caller's."""
     if _is_coincident(start, goal, r_min):
         return None  # one full loop of radius length / 2 pi (or the empty path): the coincident candidates
     radius = largest_radius(start, goal, length, r_min)
@@ -804,8 +808,12 @@ def _smoothest_path(start: Pose, goal: Pose, length: float, r_min: float) -> Tra
     reach, candidates = uncached_reachable_lengths(start, goal, radius)
     if not reach.contains(length):
         return None
+    target = snap_length(reach.intervals, length)
+    # the length is at an end of the set for this radius: l_m, l1 or l2, the length of a Dubins path (plain
+    # or with a full loop), the one path of that length with these radii
+    dubins = _dubins_paths(start, goal, target, radius, candidates)
     try:
-        path = _solve_one(start, goal, snap_length(reach.intervals, length), radius, candidates)
+        path = min(dubins, key=_smooth_key) if dubins else _solve_one(start, goal, target, radius, candidates)
     except PlanningFailure:
         return None
     if path is None or path.min_abs_radius < r_min:
