@@ -800,7 +800,7 @@ def _smoothest_path(start: Pose, goal: Pose, length: float, r_min: float) -> Tra
     """The path of ``length`` metres with the largest smallest radius (``None`` where the search fails):
     for minimum radius :func:`largest_radius`, the Dubins path of that length (the length is at an end of the
     set) or else the paper-objective path; its ``r_min`` the caller's."""
-    if _is_coincident(start, goal, r_min):
+    if _reachable_lengths(start, goal, r_min)[0].reachability_class == "coincident":
         return None  # one full loop of radius length / 2 pi (or the empty path): the coincident candidates
     radius = largest_radius(start, goal, length, r_min)
     if radius is None:
@@ -816,9 +816,19 @@ def _smoothest_path(start: Pose, goal: Pose, length: float, r_min: float) -> Tra
         path = min(dubins, key=_smooth_key) if dubins else _solve_one(start, goal, target, radius, candidates)
     except PlanningFailure:
         return None
-    if path is None or path.min_abs_radius < r_min:
+    # the search at that radius has tolerances relative to it: the path must meet the caller's
+    if path is None or path.min_abs_radius < r_min or not _ends_at(path, goal, length, r_min):
         return None
     return path._replace(r_min=r_min, desired_length=length)
+
+
+def _ends_at(path: Trajectory, goal: Pose, length: float, r_min: float) -> bool:
+    """``path`` has ``length`` metres and its last segment ends at ``goal``, to the planner's tolerance for
+    minimum radius ``r_min`` (1/10 of it for the pose)."""
+    scale = problem_scale(path.start, goal, length, r_min)
+    end = path.segments[-1].end if path.segments else path.start
+    return (abs(path.length - length) <= LENGTH_TOL * scale and math.dist(end[:2], goal[:2]) <= 0.1 * LENGTH_TOL * scale
+            and abs(math.remainder(end[2] - goal[2], TWO_PI)) <= max(1e-10, 0.1 * LENGTH_TOL * scale / r_min))
 
 
 def _smoothest_candidates(start: Pose, goal: Pose, length: float, r_min: float) -> list[Trajectory]:
