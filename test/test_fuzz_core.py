@@ -46,10 +46,10 @@ def test_fuzz_paper(kind: str, u: list[float]) -> None:
     _assert_ok(build_case(kind, u, "paper"))
 
 
-@settings(derandomize=True, deadline=None, max_examples=20, phases=[Phase.explicit, Phase.generate], database=None)
+@settings(derandomize=True, deadline=None, max_examples=200, phases=[Phase.explicit, Phase.generate], database=None)
 @given(kind=st.sampled_from(tuple(PAIR_KINDS)), u=UNIFORMS)
 def test_fuzz_smoothest(kind: str, u: list[float]) -> None:
-    """The slow 'smoothest' objective on 20 adversarial examples."""
+    """The 'smoothest' objective on 200 adversarial examples."""
     _assert_ok(build_case(kind, u, "smoothest"))
 
 
@@ -239,6 +239,14 @@ FUZZ_REGRESSIONS = {
         (-5.442988592128958, -10.0, -0.6117513183281109),
         (-5.442988576703157, -10.000000010821644, -0.6117513246112962), 1.8092004821647888e-08, 2.9989764072825182,
         "smoothest"),
+    # the exact smoothest search: pairs coincident to the set's tolerance (heading 4e-11 apart) held L = 0 for
+    # every radius, and the path at the largest radius tried met only that radius's tolerance (4.7e-5 m long)
+    "smoothest_zero_length_near_coincident": Case(
+        (2.8089393570399657, 2.2811609213161965, 2.013144499546631),
+        (2.8089393570399657, 2.2811609213161965, 2.013144499505522), 0.0, 2.1709488815022437, "smoothest"),
+    "smoothest_l1_near_coincident": Case(
+        (-3.63361945445952, -6.1382713809498, 3.078694782141755),
+        (-3.63361945445952, -6.1382713809498, 3.078694782176218), 0.0, 0.6184474655050862, "smoothest"),
 }
 
 
