@@ -34,6 +34,13 @@ POLES = (-HALF_PI, HALF_PI, 1.5 * math.pi)
 #: An end arc angle this close to 0 or 2 pi (radians) may snap to 0 inside its interval: its loop flag counts.
 LOOP_MARGIN = 1e-6
 _PI_3 = math.pi / 3
+#: Curvatures (1/m) within this fraction of the larger of two are the same in the objectives (both searches'):
+#: a join between them is no changeover (two arcs of one radius to a few ulps, which round-off alone tells apart).
+CHANGEOVER_TOL = 1e-9
+#: Decimals (of 1/m and m) the objectives compare peak curvature, curvature jump and radius to: members equal
+#: to that are ties, broken by family and k, whichever search found them.
+KEY_DECIMALS = 9
+_KEY_SCALE = 10.0**KEY_DECIMALS
 _TOP = TWO_PI - ANGLE_SNAP
 _atan2, _asin, _hypot = math.atan2, math.asin, math.hypot
 
@@ -488,26 +495,28 @@ def family_search(f: Family, index: int, target: float, r_min: float, ftol: floa
     return low, high, roots
 
 
-def _round12(x: float) -> float:
-    """numpy's round(x, 12): scale, round half to even, unscale."""
-    return round(x * 1e12) / 1e12 if math.isfinite(x) else x
+def _round_key(x: float) -> float:
+    """numpy's round(x, KEY_DECIMALS): scale, round half to even, unscale."""
+    return round(x * _KEY_SCALE) / _KEY_SCALE if math.isfinite(x) else x
 
 
 def paper_key(f: Family, m: Member) -> tuple:
     """Paper objective of a member (``solver.member_keys``): changeovers, peak |curvature|, largest jump (1/m),
-    then the family index and k (the vectorised search's tie-breaks)."""
+    then the family index and k (the vectorised search's tie-breaks).  Curvatures within ``CHANGEOVER_TOL``
+    (relative) of each other make no changeover."""
     present = (m.len1 > 0.0, m.len2 > 0.0, m.len3 > 0.0)
     kappas = (1.0 / f.r1, 0.0 if m.phi2 == 0.0 else m.kappa2, 1.0 / f.r3)
     changeovers, jump, peak = 0, 0.0, 0.0
     for i, j, adjacent in ((0, 1, present[0] and present[1]), (1, 2, present[1] and present[2]),
                            (0, 2, present[0] and present[2] and not present[1])):
-        if adjacent and kappas[i] != kappas[j]:
+        step = abs(kappas[i] - kappas[j])
+        if adjacent and step > CHANGEOVER_TOL * max(abs(kappas[i]), abs(kappas[j])):
             changeovers += 1
-            jump = max(jump, abs(kappas[i] - kappas[j]))
+            jump = max(jump, step)
     for i in range(3):
         if present[i]:
             peak = max(peak, abs(kappas[i]))
-    return changeovers, _round12(peak), _round12(jump), m.family, m.k
+    return changeovers, _round_key(peak), _round_key(jump), m.family, m.k
 
 
 def path_row(f: Family, m: Member) -> tuple:

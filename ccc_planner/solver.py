@@ -66,7 +66,7 @@ from .reachability import (
     snap_length,
     uncached_reachable_lengths,
 )
-from .scalar import LOOP_MARGIN, SIGN_PAIRS
+from .scalar import CHANGEOVER_TOL, KEY_DECIMALS, LOOP_MARGIN, SIGN_PAIRS
 
 OBJECTIVES = ("paper", "smoothest")
 #: Uniform cut points of the first search.  The other cut points (k_a, k_b, |r2| = r_min, the straight
@@ -496,14 +496,22 @@ def _dedupe(paths: list[Trajectory]) -> list[Trajectory]:
     return list(seen.values())
 
 
+def is_changeover(kappa_a: float, kappa_b: float) -> bool:
+    """Whether curvature ``kappa_a`` -> ``kappa_b`` (1/m) is a changeover for the objectives."""
+    return abs(kappa_a - kappa_b) > CHANGEOVER_TOL * max(abs(kappa_a), abs(kappa_b))
+
+
 def _paper_key(p: Trajectory) -> tuple:
     """Paper objective of a built path: (changeovers, peak curvature, curvature jump)."""
-    peak = max((abs(s.curvature) for s in p.segments), default=0.0)
-    return (len(p.changeover_points), round(peak, 12), round(p.max_curvature_jump, 12))
+    kappas = [s.curvature for s in p.segments]
+    jumps = [abs(b - a) for a, b in zip(kappas, kappas[1:]) if is_changeover(a, b)]
+    peak = max(map(abs, kappas), default=0.0)
+    return (len(jumps), round(peak, KEY_DECIMALS), round(max(jumps, default=0.0), KEY_DECIMALS))
 
 
 def _smooth_key(p: Trajectory) -> tuple:
-    return (-round(p.min_abs_radius, 9), round(p.max_curvature_jump, 12)) + _paper_key(p)
+    paper = _paper_key(p)
+    return (-round(p.min_abs_radius, KEY_DECIMALS), paper[2]) + paper
 
 
 def member_keys(g: FamilyGeometry, m: FamilyMember) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -519,12 +527,13 @@ def member_keys(g: FamilyGeometry, m: FamilyMember) -> tuple[np.ndarray, np.ndar
         (0, 2, present[0] & present[2] & ~present[1]),  # empty middle: first and last arcs meet
     )
     for i, j, adjacent in joins:
-        differ = adjacent & (kappas[i] != kappas[j])
+        step = np.abs(kappas[i] - kappas[j])
+        differ = adjacent & (step > CHANGEOVER_TOL * np.maximum(np.abs(kappas[i]), np.abs(kappas[j])))
         changeovers += differ
-        jump = np.maximum(jump, np.where(differ, np.abs(kappas[i] - kappas[j]), 0.0))
+        jump = np.maximum(jump, np.where(differ, step, 0.0))
     for i in range(3):
         peak = np.maximum(peak, np.where(present[i], np.abs(kappas[i]), 0.0))
-    return changeovers, np.round(peak, 12), np.round(jump, 12)
+    return changeovers, np.round(peak, KEY_DECIMALS), np.round(jump, KEY_DECIMALS)
 
 
 def _checked_reachability(start: Pose, goal: Pose, length: float, r_min: float

@@ -24,6 +24,7 @@ from ccc_planner import plan, reachable_lengths
 from ccc_planner.batch import plan_batch
 from ccc_planner.errors import InvalidInputError, UnreachableLengthError
 from ccc_planner.reachability import CLASS_NAMES, reachable_intervals
+from ccc_planner.solver import _paper_key
 
 FUZZ = settings(derandomize=True, deadline=None, max_examples=40, phases=[Phase.explicit, Phase.generate],
                 database=None)
@@ -274,9 +275,11 @@ def test_plan_and_plan_batch_agree(kind: str, u: list[float]) -> None:
     """``plan`` searches one query on floats, ``plan_batch`` vectorised: on adversarial pairs and lengths
     (l_m, l1, l2, just beside them, huge) both give valid paths, the same curve to 1e-9 or the same error.
 
-    Where they differ, the input is a knife edge: a float decides whether a degenerate member (an empty arc,
-    |r2| = r_min to round-off) is found or counts a changeover, and ``plan_batch`` itself answers differently
-    when the input moves by one ulp (a few in 10 000 of these adversarial cases)."""
+    Where the curves differ, the two paths are equally good (the same objective key: a tie, broken by k, where
+    one search rejected an ill-conditioned member that the other accepted, e.g. poses 3e-12 m apart), or the
+    input is a knife edge: a float decides whether a degenerate member (an empty arc, |r2| = r_min to round-off)
+    is found, and ``plan_batch`` itself answers differently when the input moves by one ulp (together about
+    13 in 47 000 of these adversarial cases)."""
     case = build_case(kind, u, "paper")
     request = {"start": case.start, "goal": case.goal, "length": case.length, "r_min": case.r_min}
     (batched,) = plan_batch([request])
@@ -289,7 +292,7 @@ def test_plan_and_plan_batch_agree(kind: str, u: list[float]) -> None:
     for path in (single, batched):
         assert not check_path(path, case.start, case.goal, case.length, case.r_min), case.call_repr()
     scale = max(1.0, case.length, case.r_min, math.dist(case.start[:2], case.goal[:2]))
-    if geometry_differences(single, batched, scale):
+    if geometry_differences(single, batched, scale) and _paper_key(single) != _paper_key(batched):
         neighbours = plan_batch(_one_ulp_neighbours(request))
         assert any(geometry_differences(n, batched, scale) for n in neighbours), (
             case.call_repr(), single.word, batched.word)
