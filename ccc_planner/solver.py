@@ -891,6 +891,10 @@ def _solve_one(start: Pose, goal: Pose, length: float, r_min: float, candidates:
     best = scalar.best_member(start, goal, length, r_min, ftol, _fixed_cut_list(GRID_POINTS),
                               _interior_fraction_list(SUBDIVISIONS))
     family_best = None if best is None else member_path(scalar.path_row(*best), r_min, length)
+    loop = TWO_PI * r_min  # a Dubins path can only compete at its own length or with a full loop added
+    if family_best is not None and not any(abs(c.length - length) <= ftol or abs(c.length + loop - length) <= ftol
+                                           for c in candidates):
+        return family_best
     path = _paper_choice(start, goal, length, r_min, family_best, candidates)
     if path is not None:
         return path
