@@ -411,16 +411,22 @@ def _looped_dubins_paths(start: Pose, goal: Pose, length: float, r_min: float,
     tol = LENGTH_TOL * problem_scale(start, goal, length, r_min)
     paths = []
     for p in candidates:
-        if abs(p.length + TWO_PI * r_min - length) > tol:
-            continue
-        base = p.to_trajectory(length)
-        if len(base.segments) > 2:
-            continue
-        for at_start in (True, False):
-            touching = base.segments[0 if at_start else -1] if base.segments else None
-            turn = None if touching is None else touching.signed_radius
-            signs = (1.0, -1.0) if turn is None else (-math.copysign(1.0, turn),)
-            paths += [_with_full_loop(base, at_start, sign * r_min, length) for sign in signs]
+        if abs(p.length + TWO_PI * r_min - length) <= tol:
+            paths += _loops_at_ends(p.to_trajectory(length), r_min, length)
+    return paths
+
+
+def _loops_at_ends(base: Trajectory, radius: float, desired_length: float) -> list[Trajectory]:
+    """``base`` (kept only if it has at most two pieces) with one full loop of ``radius`` metres at its start or
+    at its end, turning opposite to the arc it touches (either way next to a straight or an empty path)."""
+    if len(base.segments) > 2:
+        return []
+    paths = []
+    for at_start in (True, False):
+        touching = base.segments[0 if at_start else -1] if base.segments else None
+        turn = None if touching is None else touching.signed_radius
+        signs = (1.0, -1.0) if turn is None else (-math.copysign(1.0, turn),)
+        paths += [_with_full_loop(base, at_start, sign * radius, desired_length) for sign in signs]
     return paths
 
 
@@ -432,16 +438,8 @@ def _wide_loop_paths(start: Pose, goal: Pose, length: float, r_min: float) -> li
     paths = []
     for p in dubins_candidates(start, goal, r_min):
         radius = (length - p.length) / TWO_PI
-        if radius < r_min * (1.0 - 1e-12):
-            continue
-        base = p.to_trajectory(length)
-        if len(base.segments) > 2:
-            continue
-        for at_start in (True, False):
-            touching = base.segments[0 if at_start else -1] if base.segments else None
-            turn = None if touching is None else touching.signed_radius
-            signs = (1.0, -1.0) if turn is None else (-math.copysign(1.0, turn),)
-            paths += [_with_full_loop(base, at_start, sign * max(radius, r_min), length) for sign in signs]
+        if radius >= r_min * (1.0 - 1e-12):
+            paths += _loops_at_ends(p.to_trajectory(length), max(radius, r_min), length)
     return paths
 
 

@@ -26,6 +26,12 @@ def _vector_family(a: Pose, b: Pose, r1: float, r3: float):
     return family_geometry(np.array([a]), np.array([b]), np.array([r1]), np.array([r3]))
 
 
+def _both(ax, ay, at, bx, by, bt, r, signs):
+    """Start, goal, and the family (signs * r) as floats and vectorised."""
+    a, b = Pose(ax, ay, at), Pose(bx, by, bt)
+    return a, b, scalar.family(a, b, signs[0] * r, signs[1] * r), _vector_family(a, b, signs[0] * r, signs[1] * r)
+
+
 def _close(x: float, y: float, tol: float) -> bool:
     return (math.isnan(x) and math.isnan(y)) or x == y or abs(x - y) <= tol * max(1.0, abs(x), abs(y))
 
@@ -33,9 +39,7 @@ def _close(x: float, y: float, tol: float) -> bool:
 @settings(derandomize=True, deadline=None, max_examples=300, database=None)
 @given(ax=COORD, ay=COORD, at=HEADING, bx=COORD, by=COORD, bt=HEADING, r=RADIUS, signs=SIGNS)
 def test_family_is_the_vectorised_family(ax, ay, at, bx, by, bt, r, signs):
-    a, b = Pose(ax, ay, at), Pose(bx, by, bt)
-    f = scalar.family(a, b, signs[0] * r, signs[1] * r)
-    g = _vector_family(a, b, signs[0] * r, signs[1] * r)
+    _, _, f, g = _both(ax, ay, at, bx, by, bt, r, signs)
     assert f.exists == bool(g.exists[0])
     for name in scalar.Family._fields[:scalar.Family._fields.index("exists")]:
         assert _close(getattr(f, name), float(getattr(g, name)[0]), 1e-12), name
@@ -46,9 +50,7 @@ def test_family_is_the_vectorised_family(ax, ay, at, bx, by, bt, r, signs):
        pole=st.sampled_from(scalar.POLES), offset=st.floats(-1.5, 1.5), loop1=st.booleans(), loop3=st.booleans())
 def test_members_are_the_vectorised_members(ax, ay, at, bx, by, bt, r, signs, pole, offset, loop1, loop3):
     """Every field of a member at k = pole + offset, to round-off (or both non-finite)."""
-    a, b = Pose(ax, ay, at), Pose(bx, by, bt)
-    f = scalar.family(a, b, signs[0] * r, signs[1] * r)
-    g = _vector_family(a, b, signs[0] * r, signs[1] * r)
+    _, _, f, g = _both(ax, ay, at, bx, by, bt, r, signs)
     m = scalar.evaluate(f, 0, pole, offset, loop1, loop3)
     v = evaluate(g, np.array([pole]), np.array([loop1]), np.array([loop3]), np.array([offset]))
     if not math.isfinite(m.length):
@@ -65,9 +67,7 @@ def test_members_are_the_vectorised_members(ax, ay, at, bx, by, bt, r, signs, po
 @settings(derandomize=True, deadline=None, max_examples=300, database=None)
 @given(ax=COORD, ay=COORD, at=HEADING, bx=COORD, by=COORD, bt=HEADING, r=RADIUS, signs=SIGNS)
 def test_cut_points_are_the_vectorised_cut_points(ax, ay, at, bx, by, bt, r, signs):
-    a, b = Pose(ax, ay, at), Pose(bx, by, bt)
-    f = scalar.family(a, b, signs[0] * r, signs[1] * r)
-    g = _vector_family(a, b, signs[0] * r, signs[1] * r)
+    _, _, f, g = _both(ax, ay, at, bx, by, bt, r, signs)
     ours = scalar._cut_points(f, r, solver._fixed_cut_list(solver.GRID_POINTS))
     theirs = solver._cut_points(g, np.array([r]), solver.GRID_POINTS)[0].tolist()
     assert len(ours) == len(theirs)
