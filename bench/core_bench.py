@@ -150,20 +150,29 @@ class _Ompl:
         return space.distance(s1, s2)
 
 
+def _median_time(run: Any, n: int, repeats: int = 5) -> tuple[Any, float]:
+    """``run()``'s result and the median over ``repeats`` runs of its time per item (s; ``n`` items a run):
+    one run of 0.1 s moved by +-30 % with what else the machine did."""
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        result = run()
+        times.append((time.perf_counter() - t0) / n)
+    return result, float(np.median(times))
+
+
 def shortest_path_times(n_vec: int, n_single: int) -> dict[str, Any]:
-    """Time per Dubins shortest path (us): ours vectorised, ours single, OMPL (same pairs, same run).
+    """Time per Dubins shortest path (us, the median of 5 runs each): ours vectorised, ours single, OMPL
+    (same pairs, same run).
 
     OMPL pairs all share one radius (one state space), as OMPL users would; ours get the same radius too.
     """
     starts, goals, _ = random_pose_arrays(n_vec, seed=5)
     r = 1.0
     shortest_lengths(starts[:100], goals[:100], r)  # warm-up
-    t0 = time.perf_counter()
-    vec = shortest_lengths(starts, goals, r)
-    t_vec = (time.perf_counter() - t0) / n_vec
-    t0 = time.perf_counter()
-    single = [shortest_path(tuple(starts[i]), tuple(goals[i]), r).length for i in range(n_single)]
-    t_single = (time.perf_counter() - t0) / n_single
+    vec, t_vec = _median_time(lambda: shortest_lengths(starts, goals, r), n_vec)
+    single, t_single = _median_time(
+        lambda: [shortest_path(tuple(starts[i]), tuple(goals[i]), r).length for i in range(n_single)], n_single)
     out: dict[str, Any] = {"n_vectorised": n_vec, "n_single": n_single, "r_min": r,
                            "ours_vectorised_us": t_vec * 1e6, "ours_single_us": t_single * 1e6,
                            "max_abs_diff_single_vs_vectorised_m":
@@ -174,9 +183,7 @@ def shortest_path_times(n_vec: int, n_single: int) -> dict[str, Any]:
         out["ompl"] = f"unavailable: {exc}"
         return out
     ompl.length(starts[0], goals[0], r)
-    t0 = time.perf_counter()
-    ref = [ompl.length(starts[i], goals[i], r) for i in range(n_single)]
-    t_ompl = (time.perf_counter() - t0) / n_single
+    ref, t_ompl = _median_time(lambda: [ompl.length(starts[i], goals[i], r) for i in range(n_single)], n_single)
     out.update(ompl_us=t_ompl * 1e6, ratio_vectorised_over_ompl=t_vec / t_ompl,
                ratio_single_over_ompl=t_single / t_ompl,
                max_abs_diff_vs_ompl_m=float(np.max(np.abs(np.array(ref) - vec[:n_single]))))
