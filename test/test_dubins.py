@@ -468,3 +468,18 @@ def test_reversal_and_mirror_symmetry(start, goal, r):
     mirrored = shortest_path((start[0], -start[1], -start[2]), (goal[0], -goal[1], -goal[2]), r)
     assert reversed_pair.length == pytest.approx(length, abs=1e-9 * scale)
     assert mirrored.length == pytest.approx(length, abs=1e-9 * scale)
+
+
+def test_shortest_lengths_in_blocks_are_the_same(monkeypatch):
+    """``shortest_lengths`` works in blocks of ``SHORTEST_CHUNK`` pairs: block boundaries change no bit."""
+    from ccc_planner import dubins
+
+    rng = np.random.default_rng(17)
+    starts = np.column_stack([rng.uniform(-5, 5, (103, 2)), rng.uniform(-4, 4, 103)])
+    goals = np.column_stack([rng.uniform(-5, 5, (103, 2)), rng.uniform(-4, 4, 103)])
+    radii = rng.uniform(0.5, 2.0, 103)
+    whole, words = dubins.shortest_lengths(starts, goals, radii, return_words=True)
+    monkeypatch.setattr(dubins, "SHORTEST_CHUNK", 7)
+    blocks, block_words = dubins.shortest_lengths(starts, goals, radii, return_words=True)
+    assert np.array_equal(whole, blocks) and np.array_equal(words, block_words)
+    assert dubins.shortest_lengths(starts[:0], goals[:0], 1.0).shape == (0,)
