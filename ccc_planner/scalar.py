@@ -27,6 +27,9 @@ from typing import NamedTuple
 from .ccc import COS_K_ZERO, HALF_PI, _new_tuple
 from .geometry import ANGLE_SNAP, TWO_PI, Pose, normal_gap
 
+__all__ = ["CHANGEOVER_TOL", "KEY_DECIMALS", "SIGN_PAIRS", "Family", "Member", "best_member", "consistency_error",
+           "evaluate", "family", "family_search", "is_candidate", "is_well_formed", "paper_key", "path_row"]
+
 #: Terminal-radius signs (r1, r3) of the four families of the paper's strategies (both searches' order).
 SIGN_PAIRS = ((1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0))
 #: The straight-line limits k (radians), in ``ccc.POLES`` order (ties go to the first).

@@ -961,5 +961,6 @@ def plan_with_reachability(start: object, goal: object, length: float, r_min: fl
     return _as_desired(best, L), reach
 
 
-__all__ = ["OBJECTIVES", "MemberChoice", "build_choices", "choose_paths", "member_keys", "plan", "plan_all",
-           "plan_with_reachability", "problem_scale", "solve_families", "solve_queries"]
+__all__ = ["OBJECTIVES", "MemberChoice", "build_choices", "choose_paths", "is_changeover", "largest_radius",
+           "member_keys", "plan", "plan_all", "plan_with_reachability", "problem_scale", "solve_families",
+           "solve_queries"]
