@@ -24,9 +24,11 @@ can get a different (equally valid) member.  Where the first search finds
 nothing, both go on vectorised: a fine grid, then terminal radii above r_min.
 
 ``paper``: terminal radii +-r_min; fewest changeovers, then lowest peak
-curvature, then smallest curvature jump.  ``smoothest``: also varies |r1|,
-|r3| >= r_min to maximise the smallest radius on the path (lowest peak lateral
-acceleration), tie-break smallest curvature jump.
+curvature, then smallest curvature jump.  ``smoothest``: the largest smallest
+radius on the path (lowest peak lateral acceleration), tie-break smallest
+curvature jump: the largest rho >= r_min whose reachable set (Theorem on
+maximal reachable lengths, for minimum radius rho) still holds the length
+(:func:`largest_radius`), and the path of that length with all radii >= rho.
 """
 
 from __future__ import annotations
@@ -916,8 +918,9 @@ def plan_all(start: object, goal: object, length: float, r_min: float = 1.0,
 
     ``paper``: the members of the four families with terminal radii +-r_min
     (plus the matching Dubins paths), ranked by the paper objective.
-    ``smoothest``: additionally members with |r1|, |r3| on a grid above
-    r_min, ranked by the smoothest objective.  Raises
+    ``smoothest``: additionally the path of :func:`largest_radius` and
+    members with |r1|, |r3| on a grid above r_min, ranked by the smoothest
+    objective (the first is the largest-radius path).  Raises
     :class:`UnreachableLengthError` outside the reachable set,
     :class:`InvalidInputError` on bad input.
     """
