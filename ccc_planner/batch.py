@@ -3,9 +3,11 @@
 The reachable sets come from the vectorised Chen et al. computation
 (:func:`ccc_planner.reachability.reachable_intervals`) and the paths from one
 vectorised search over the four terminal-circle families of every query
-(:func:`ccc_planner.solver.solve_queries`), which is the very code
-:func:`ccc_planner.solver.plan` runs for a single query -- so a batch gives
-the same paths as planning each query alone.
+(:func:`ccc_planner.solver.choose_paths`).  :func:`ccc_planner.solver.plan`
+runs the same steps for one query on Python floats (:mod:`ccc_planner.scalar`),
+so a batch gives the paths of planning each query alone to round-off; only a
+knife-edge input (where this search itself answers differently when the input
+moves by one ulp) or a tie of the objective can get another, equally valid path.
 
 With ``workers > 1`` the search runs in that many worker processes (numpy holds
 Python's GIL between its calls, so threads barely overlap): each worker sends

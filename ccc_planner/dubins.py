@@ -263,8 +263,15 @@ def dubins_candidates(start: Pose, goal: Pose, r_min: float) -> list[DubinsPath]
         InvalidInputError: a NaN / infinite coordinate or ``r_min <= 0``.
     """
     start, goal, r_min = _validated(start, goal, r_min)
+    return paths_of_pieces(candidate_pieces(start, goal, r_min), start, goal, r_min)
+
+
+def paths_of_pieces(pieces: list[tuple[int, tuple[float, float, float]]], start: Pose, goal: Pose, r_min: float
+                    ) -> list[DubinsPath]:
+    """The :class:`DubinsPath` of every (index into ``CANDIDATE_NAMES``, piece lengths) of
+    :func:`candidate_pieces`."""
     out = []
-    for index, lengths in candidate_pieces(start, goal, r_min):
+    for index, lengths in pieces:
         word, _, variant = CANDIDATE_NAMES[index].partition("_")
         out.append(DubinsPath(word, lengths, r_min, start, goal, variant))
     return out

@@ -51,7 +51,7 @@ from .dubins import (
     _scale_np,
     _validated_arrays,
     candidate_pieces,
-    dubins_candidates,
+    paths_of_pieces,
 )
 from .geometry import TWO_PI, Pose, as_pose, nonnegative_finite, positive_finite
 
@@ -163,9 +163,8 @@ def uncached_reachable_lengths(start: Pose, goal: Pose, r_min: float
                                ) -> tuple[Reachability, tuple[DubinsPath, ...]]:
     """:func:`reachable_lengths` of validated input and its Dubins candidates, not cached (for searches over
     r_min that would only flush the cache)."""
-    candidates = tuple(dubins_candidates(start, goal, r_min))
-    pieces = [(CANDIDATE_NAMES.index(c.word if c.is_csc else f"{c.word}_{c.variant}"), c.segment_lengths)
-              for c in candidates]
+    pieces = candidate_pieces(start, goal, r_min)
+    candidates = tuple(paths_of_pieces(pieces, start, goal, r_min))
     return _reachability_of(start, goal, r_min, _classify(start, goal, r_min, pieces), candidates), candidates
 
 
@@ -174,11 +173,15 @@ def reachable_intervals_of(start: Pose, goal: Pose, r_min: float) -> tuple[tuple
     :class:`Reachability` and its Dubins paths (a search over r_min asks for thousands)."""
     pieces = candidate_pieces(start, goal, r_min)
     v = _classify(start, goal, r_min, pieces)
-    l_m = math.fsum(dict(pieces)[v.shortest_index])
-    cls = CLASS_NAMES[v.class_code]
-    if cls not in ("coincident", "Oc"):
+    return _class_intervals(math.fsum(dict(pieces)[v.shortest_index]), v, r_min)
+
+
+def _class_intervals(l_m: float, v: _Classification, r_min: float) -> tuple[tuple[float, float], ...]:
+    """The set (metres) of a classified pair with shortest length ``l_m``: [l_m, inf) but for the classes
+    with a gap (see :func:`length_intervals`)."""
+    if CLASS_NAMES[v.class_code] not in ("coincident", "Oc"):
         return ((l_m, math.inf),)
-    return length_intervals(l_m, v.l1, v.l2, v.has_gap, cls == "coincident", r_min)
+    return length_intervals(l_m, v.l1, v.l2, v.has_gap, CLASS_NAMES[v.class_code] == "coincident", r_min)
 
 
 class _Classification(NamedTuple):
@@ -199,9 +202,9 @@ def _reachability_of(start: Pose, goal: Pose, r_min: float, v: _Classification,
     l_m = shortest.length  # the fsum of the pieces
     cls = CLASS_NAMES[v.class_code]
     sets = tuple(name for name, held in zip(SET_NAMES, v.sets) if held)
+    intervals = _class_intervals(l_m, v, r_min)
     if cls not in ("coincident", "Oc"):
-        return Reachability(cls, sets, shortest, l_m, None, None, ((l_m, math.inf),), r_min)
-    intervals = length_intervals(l_m, v.l1, v.l2, v.has_gap, cls == "coincident", r_min)
+        return Reachability(cls, sets, shortest, l_m, None, None, intervals, r_min)
     if cls == "coincident":
         return Reachability(cls, (), shortest, l_m, l_m, TWO_PI * r_min, intervals, r_min)
     return Reachability("Oc", (), shortest, l_m, max(v.l1, l_m), v.l2, intervals, r_min)

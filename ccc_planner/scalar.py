@@ -28,7 +28,8 @@ from .ccc import COS_K_ZERO, HALF_PI, _new_tuple
 from .geometry import ANGLE_SNAP, TWO_PI, Pose, normal_gap
 
 __all__ = ["CHANGEOVER_TOL", "KEY_DECIMALS", "SIGN_PAIRS", "Family", "Member", "best_member", "consistency_error",
-           "evaluate", "family", "family_search", "is_candidate", "is_well_formed", "paper_key", "path_row"]
+           "evaluate", "family", "family_search", "is_candidate", "is_changeover", "is_well_formed", "paper_key",
+           "path_row"]
 
 #: Terminal-radius signs (r1, r3) of the four families of the paper's strategies (both searches' order).
 SIGN_PAIRS = ((1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0))
@@ -498,6 +499,11 @@ def family_search(f: Family, index: int, target: float, r_min: float, ftol: floa
     return low, high, roots
 
 
+def is_changeover(kappa_a: float, kappa_b: float) -> bool:
+    """Whether curvature ``kappa_a`` -> ``kappa_b`` (1/m) is a changeover for the objectives (``CHANGEOVER_TOL``)."""
+    return abs(kappa_a - kappa_b) > CHANGEOVER_TOL * max(abs(kappa_a), abs(kappa_b))
+
+
 def _round_key(x: float) -> float:
     """numpy's round(x, KEY_DECIMALS): scale, round half to even, unscale."""
     return round(x * _KEY_SCALE) / _KEY_SCALE if math.isfinite(x) else x
@@ -512,10 +518,9 @@ def paper_key(f: Family, m: Member) -> tuple:
     changeovers, jump, peak = 0, 0.0, 0.0
     for i, j, adjacent in ((0, 1, present[0] and present[1]), (1, 2, present[1] and present[2]),
                            (0, 2, present[0] and present[2] and not present[1])):
-        step = abs(kappas[i] - kappas[j])
-        if adjacent and step > CHANGEOVER_TOL * max(abs(kappas[i]), abs(kappas[j])):
+        if adjacent and is_changeover(kappas[i], kappas[j]):
             changeovers += 1
-            jump = max(jump, step)
+            jump = max(jump, abs(kappas[i] - kappas[j]))
     for i in range(3):
         if present[i]:
             peak = max(peak, abs(kappas[i]))

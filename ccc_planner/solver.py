@@ -68,7 +68,7 @@ from .reachability import (
     snap_length,
     uncached_reachable_lengths,
 )
-from .scalar import CHANGEOVER_TOL, KEY_DECIMALS, LOOP_MARGIN, SIGN_PAIRS
+from .scalar import CHANGEOVER_TOL, KEY_DECIMALS, LOOP_MARGIN, SIGN_PAIRS, is_changeover
 
 OBJECTIVES = ("paper", "smoothest")
 #: Uniform cut points of the first search.  The other cut points (k_a, k_b, |r2| = r_min, the straight
@@ -496,11 +496,6 @@ def _dedupe(paths: list[Trajectory]) -> list[Trajectory]:
     return list(seen.values())
 
 
-def is_changeover(kappa_a: float, kappa_b: float) -> bool:
-    """Whether curvature ``kappa_a`` -> ``kappa_b`` (1/m) is a changeover for the objectives."""
-    return abs(kappa_a - kappa_b) > CHANGEOVER_TOL * max(abs(kappa_a), abs(kappa_b))
-
-
 def _paper_key(p: Trajectory) -> tuple:
     """Paper objective of a built path: (changeovers, peak curvature, curvature jump)."""
     kappas = [s.curvature for s in p.segments]
@@ -891,10 +886,6 @@ def _solve_one(start: Pose, goal: Pose, length: float, r_min: float, candidates:
     best = scalar.best_member(start, goal, length, r_min, ftol, _fixed_cut_list(GRID_POINTS),
                               _interior_fraction_list(SUBDIVISIONS))
     family_best = None if best is None else member_path(scalar.path_row(*best), r_min, length)
-    loop = TWO_PI * r_min  # a Dubins path can only compete at its own length or with a full loop added
-    if family_best is not None and not any(abs(c.length - length) <= ftol or abs(c.length + loop - length) <= ftol
-                                           for c in candidates):
-        return family_best
     path = _paper_choice(start, goal, length, r_min, family_best, candidates)
     if path is not None:
         return path
@@ -964,6 +955,5 @@ def plan_with_reachability(start: object, goal: object, length: float, r_min: fl
     return _as_desired(best, L), reach
 
 
-__all__ = ["OBJECTIVES", "MemberChoice", "build_choices", "choose_paths", "is_changeover", "largest_radius",
-           "member_keys", "plan", "plan_all", "plan_with_reachability", "problem_scale", "solve_families",
-           "solve_queries"]
+__all__ = ["OBJECTIVES", "MemberChoice", "build_choices", "choose_paths", "largest_radius", "member_keys", "plan",
+           "plan_all", "plan_with_reachability", "problem_scale", "solve_families", "solve_queries"]
