@@ -29,7 +29,7 @@ REPO = Path(__file__).resolve().parents[1]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
-from ccc_planner.ros import bag  # noqa: E402
+from ccc_planner import bag  # noqa: E402
 
 DEFAULT_BAG = REPO / "examples" / "bags" / "elongation_mcap"
 DEFAULT_OUT = REPO / "demo_output"
@@ -158,7 +158,7 @@ def node_command(namespace: str, sim_time: bool) -> list[str]:
 
 def recorder_command(out: Path, namespace: str, storage: str) -> list[str]:
     """Command line of ``ccc-bag record`` (verbose: one line per message) under ``namespace``."""
-    cmd = [sys.executable, "-m", "ccc_planner.ros.bag", "record", str(out), "--storage", storage, "-v"]
+    cmd = [sys.executable, "-m", "ccc_planner.bag", "record", str(out), "--storage", storage, "-v"]
     return cmd + (["--ros-args", "-r", f"__ns:={namespace}"] if namespace else [])
 
 
@@ -368,7 +368,7 @@ def main(argv: list[str] | None = None) -> int:
     result = replay(args.bag, recorded)
     statuses = (result.play_status, result.recorder_status, result.node_status)
     print(f"demo: play / record / node exit statuses {statuses}, node alive at the end: {result.node_alive_at_end}")
-    bag.info(recorded)
+    bag.print_info(recorded)
     found = outcomes(result)
     for o in found:
         print(summary_line(o))

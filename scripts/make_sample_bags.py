@@ -33,7 +33,7 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from rosbags.rosbag2 import StoragePlugin, Writer  # noqa: E402
 
 from ccc_planner import Pose, reachable_lengths  # noqa: E402
-from ccc_planner.ros.bag_types import typestore  # noqa: E402
+from ccc_planner.bag.types import typestore  # noqa: E402
 
 #: Bag time of the first message [ns since the epoch] (2023-11-14T22:13:20Z).
 START_NS = 1_700_000_000 * 1_000_000_000

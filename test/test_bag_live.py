@@ -14,6 +14,7 @@ import os
 import sys
 import threading
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 import pytest
@@ -27,8 +28,8 @@ from rosbags.rosbag2 import Reader, StoragePlugin, Writer  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 
-from ccc_planner.ros import bag  # noqa: E402
-from ccc_planner.ros.bag_types import typestore  # noqa: E402
+from ccc_planner import bag  # noqa: E402
+from ccc_planner.bag.types import typestore  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "scripts"))
@@ -41,6 +42,7 @@ SPACING_NS = 500_000_000  # bag time between the /a messages
 RATE = 2.0
 CLOCK_HZ = 20.0
 FLOAT = "std_msgs/msg/Float64"
+STRING = "std_msgs/msg/String"
 _T = QosTime(sec=0, nsec=0)
 
 
@@ -142,7 +144,7 @@ def test_record_catches_latched_and_matches_durability(ros: RosEnv, tmp_path: Pa
     latched_pub.publish(Float64(data=42.0))  # before the recorder exists: only transient_local delivers it
     out = tmp_path / "rec"
     env = dict(os.environ, ROS_DOMAIN_ID=str(ros.domain_id), ROS_PYTHON_CHECK_FIELDS="1", PYTHONUNBUFFERED="1")
-    cmd = [sys.executable, "-m", "ccc_planner.ros.bag", "record", str(out), "--storage", "sqlite3", "-v",
+    cmd = [sys.executable, "-m", "ccc_planner.bag", "record", str(out), "--storage", "sqlite3", "-v",
            "--topics", f"{ns}/latched", f"{ns}/vol"]
     rec = demo.Proc("ccc-bag record", cmd, env)
     try:
@@ -165,3 +167,167 @@ def test_record_catches_latched_and_matches_durability(ros: RosEnv, tmp_path: Pa
     data = {t: [bag.message_fields(m)["data"] for tt, _, m in bag.read_messages(out) if tt == t]
             for t in (f"{ns}/latched", f"{ns}/vol")}
     assert data == {f"{ns}/latched": [42.0], f"{ns}/vol": [7.0]}
+
+
+# --------------------------------------------------------------------------- ros2 bag behaviour (issue 14)
+
+
+def _write_topics(path: Path, topics: dict[str, tuple[str, list[int]]], best_effort: Sequence[str] = ()) -> None:
+    """A bag with ``topic -> (type, bag stamps [ns])``; Float64 data = the index, String data = "s<index>"."""
+    store = typestore()
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        conns = {}
+        for topic, (msgtype, _) in topics.items():
+            offered = _offered(QosDurability.VOLATILE)
+            if topic in best_effort:
+                offered = offered._replace(reliability=QosReliability.BEST_EFFORT)
+            conns[topic] = writer.add_connection(topic, msgtype, typestore=store, offered_qos_profiles=[offered])
+        events = sorted((s, t, i) for t, (_, stamps) in topics.items() for i, s in enumerate(stamps))
+        for stamp, topic, i in events:
+            msgtype = topics[topic][0]
+            fields = {"data": float(i)} if msgtype == FLOAT else {"data": f"s{i}"}
+            writer.write(conns[topic], stamp, store.serialize_cdr(store.types[msgtype](**fields), msgtype))
+
+
+def _play_in_thread(args: list[str]) -> tuple[threading.Thread, list[int]]:
+    status: list[int] = []
+    thread = threading.Thread(target=lambda: status.append(bag.main(args)), daemon=True)
+    thread.start()
+    return thread, status
+
+
+def test_play_publishes_unheard_topics_and_waits_only_for_planner_inputs(
+    ros: RosEnv, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str], ros_env: None
+) -> None:
+    """An ``-a`` recording: /scan, /rosout-like topics nobody listens to are played, not waited for (was: no
+    subscriber after --wait-timeout, exit 1); the planner input (remapped with -m) is waited for and delivered."""
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(ros.domain_id))
+    ns = unique_namespace("unheard")
+    stamps = [START_NS + i * 10_000_000 for i in range(3)]
+    _write_topics(tmp_path / "in", {"/scan": (STRING, stamps), "/parameter_events_like": (FLOAT, stamps),
+                                    "/desired_length": (FLOAT, stamps)})
+    got = Timed(ros, Float64, f"{ns}/desired_length", VOLATILE_QOS)
+    try:
+        args = ["play", str(tmp_path / "in"), "--wait-timeout", "5", "-m", f"/desired_length:={ns}/desired_length",
+                "/scan:=" + f"{ns}/scan", "/parameter_events_like:=" + f"{ns}/parameter_events_like"]
+        t0 = time.monotonic()
+        assert bag.main(args) == 0, capsys.readouterr()
+        assert time.monotonic() - t0 < 4.0
+        assert "played 9 messages on 3 topics" in capsys.readouterr().out
+        assert wait_for(lambda: len(got.snapshot()) == 3)
+        assert [m.data for _, m in got.snapshot()] == [0.0, 1.0, 2.0]
+    finally:
+        ros.destroy_subscription(got.sub)
+
+
+@pytest.mark.parametrize("mismatch", ["type", "qos"])
+def test_play_reports_type_and_qos_mismatch(
+    mismatch: str, ros: RosEnv, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str],
+    ros_env: None,
+) -> None:
+    """desired_length as std_msgs/String, or offered best effort to a reliable subscriber: said so, not
+    "no subscriber"."""
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(ros.domain_id))
+    ns = unique_namespace("mismatch")
+    msgtype = STRING if mismatch == "type" else FLOAT
+    _write_topics(tmp_path / "in", {"/desired_length": (msgtype, [START_NS])},
+                  best_effort=["/desired_length"] if mismatch == "qos" else [])
+    sub = Timed(ros, Float64, f"{ns}/desired_length", VOLATILE_QOS)  # reliable
+    try:
+        t0 = time.monotonic()
+        assert bag.main(["play", str(tmp_path / "in"), "--wait-timeout", "20",
+                         "-m", f"/desired_length:={ns}/desired_length"]) == 1
+        assert time.monotonic() - t0 < 15, "a mismatch is reported once seen, not after --wait-timeout"
+        err = capsys.readouterr().err
+        (line,) = [e for e in err.splitlines() if e.startswith("ccc-bag: error:")]
+        assert "Traceback" not in err and "no subscriber" not in line, err
+        if mismatch == "type":
+            assert "type mismatch: the bag has std_msgs/msg/String, its subscriber expects std_msgs/msg/Float64" in line
+        else:
+            assert "QoS mismatch: the bag's publisher offers best_effort/volatile" in line
+            assert "requests reliable/volatile" in line
+    finally:
+        ros.destroy_subscription(sub.sub)
+
+
+def test_play_start_offset_loop_and_sigint(ros: RosEnv, tmp_path: Path, ros_env: None) -> None:
+    """--start-offset skips the bag's first second; --loop replays until SIGINT, which then exits 0."""
+    ns = unique_namespace("loop")
+    _write_topics(tmp_path / "in", {"/a": (FLOAT, [START_NS + i * 500_000_000 for i in range(4)])})
+    got = Timed(ros, Float64, f"{ns}/a", VOLATILE_QOS)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(ros.domain_id), ROS_PYTHON_CHECK_FIELDS="1", PYTHONUNBUFFERED="1")
+    cmd = [sys.executable, "-m", "ccc_planner.bag", "play", str(tmp_path / "in"), "-l", "--start-offset", "1",
+           "-r", "10", "--remap", f"/a:={ns}/a"]
+    proc = demo.Proc("ccc-bag play", cmd, env)
+    try:
+        assert wait_for(lambda: len(got.snapshot()) >= 7, timeout=20), proc.output()
+    finally:
+        status = proc.stop()
+        ros.destroy_subscription(got.sub)
+    assert status == 0, proc.output()
+    data = [m.data for _, m in got.snapshot()]  # /a is not waited for: the first pass may be cut short
+    first = data.index(2.0)
+    assert data[first:first + 6] == [2.0, 3.0] * 3, data  # stamps 1.0 s and 1.5 s in; 0 s and 0.5 s skipped
+    assert set(data) == {2.0, 3.0}, data
+    assert "interrupted after" in proc.output()
+
+
+def test_play_start_paused_resumes_by_service(ros: RosEnv, tmp_path: Path, ros_env: None) -> None:
+    from std_srvs.srv import Trigger
+
+    ns = unique_namespace("paused")
+    _write_topics(tmp_path / "in", {"/a": (FLOAT, [START_NS, START_NS + 100_000_000])})
+    got = Timed(ros, Float64, f"{ns}/a", VOLATILE_QOS)
+    node_name = f"player{os.getpid()}"
+    env = dict(os.environ, ROS_DOMAIN_ID=str(ros.domain_id), ROS_PYTHON_CHECK_FIELDS="1", PYTHONUNBUFFERED="1")
+    cmd = [sys.executable, "-m", "ccc_planner.bag", "play", str(tmp_path / "in"), "-p", "-m", f"/a:={ns}/a",
+           "--ros-args", "-r", f"__node:={node_name}"]
+    proc = demo.Proc("ccc-bag play", cmd, env)
+    try:
+        proc.wait_until(lambda: proc.count(lambda line: f"paused: call /{node_name}/resume" in line) > 0, "paused")
+        assert wait_for(lambda: got.sub.get_publisher_count() > 0), "the player's /a publisher never matched"
+        time.sleep(0.3)
+        assert got.snapshot() == [], "played while paused"
+        response = ros.call(Trigger, f"/{node_name}/resume", Trigger.Request())
+        assert response.success and response.message == "playing"
+        assert wait_for(lambda: len(got.snapshot()) == 2), proc.output()
+        assert proc.popen.wait(timeout=20) == 0, proc.output()
+    finally:
+        proc.stop()
+        ros.destroy_subscription(got.sub)
+
+
+def test_record_sim_time_never_writes_time_zero(ros: RosEnv, tmp_path: Path, ros_env: None) -> None:
+    """--use-sim-time: a message received before the first /clock is stamped with that /clock (was: 0, a bag
+    of 54 years); -a with --exclude-topics and -o."""
+    ns = unique_namespace("simrec")
+    clock_pub = ros.probe.create_publisher(Clock, f"{ns}/clock", VOLATILE_QOS)
+    diag = ros.probe.create_publisher(Float64, f"{ns}/diag", VOLATILE_QOS)
+    other = ros.probe.create_publisher(Float64, f"{ns}/other", VOLATILE_QOS)
+    out = tmp_path / "rec"
+    env = dict(os.environ, ROS_DOMAIN_ID=str(ros.domain_id), ROS_PYTHON_CHECK_FIELDS="1", PYTHONUNBUFFERED="1")
+    cmd = [sys.executable, "-m", "ccc_planner.bag", "record", "-o", str(out), "-a", "--use-sim-time", "-v",
+           "--exclude-topics", f"{ns}/other", "--exclude-regex", "rosout|parameter_events|clock",
+           "--ros-args", "-r", f"/clock:={ns}/clock"]
+    rec = demo.Proc("ccc-bag record", cmd, env)
+    try:
+        rec.wait_until(lambda: rec.count(lambda line: line.startswith(f"ccc-bag: recording {ns}/diag")) > 0, "diag")
+        assert wait_for_subscribers(diag) and wait_for_subscribers(clock_pub)
+        diag.publish(Float64(data=1.0))  # before any /clock
+        other.publish(Float64(data=5.0))
+        time.sleep(0.3)
+        clock = Clock()
+        clock.clock.sec = 1000
+        clock_pub.publish(clock)
+        rec.wait_until(lambda: rec.count(lambda line: line.endswith(f"on {ns}/diag")) > 0, "the early message")
+        diag.publish(Float64(data=2.0))
+        rec.wait_until(lambda: rec.count(lambda line: line == f"ccc-bag: message 2 on {ns}/diag") > 0, "2nd message")
+    finally:
+        status = rec.stop()
+        ros.run_in_executor(lambda: [ros.probe.destroy_publisher(p) for p in (clock_pub, diag, other)])
+    assert status == 0, rec.output()
+    with Reader(out) as reader:
+        assert {c.topic for c in reader.connections} == {f"{ns}/diag"}, rec.output()
+        assert reader.start_time >= 1000 * 10**9 and reader.duration < 10**9
+    stamps = [(s, bag.message_fields(m)["data"]) for _, s, m in bag.read_messages(out)]
+    assert [d for _, d in stamps] == [1.0, 2.0] and all(s >= 1000 * 10**9 for s, _ in stamps), stamps
