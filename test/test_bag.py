@@ -559,3 +559,18 @@ def test_console_script_reports_one_line(tmp_path: Path) -> None:
     done = subprocess.run([exe, "info", str(tmp_path / "missing")], capture_output=True, text=True, timeout=60)
     assert done.returncode == 1
     one_error_line(done.stderr, "no such bag")
+
+
+def test_info_into_a_closed_pipe_exits_141_quietly() -> None:
+    """``ccc-bag info BAG | head -0``: the reader is gone before the first write; status 141, no traceback."""
+    exe = shutil.which("ccc-bag")
+    assert exe, "ccc-bag not installed: run make setup"
+    read_end, write_end = os.pipe()
+    os.close(read_end)  # closed before ccc-bag starts, so its first write (or final flush) meets EPIPE
+    try:
+        done = subprocess.run([exe, "info", str(BAGS / "elongation_mcap")], stdout=write_end,
+                              stderr=subprocess.PIPE, text=True, timeout=60)
+    finally:
+        os.close(write_end)
+    assert done.returncode == 141, done.stderr
+    assert done.stderr == ""

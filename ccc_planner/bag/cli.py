@@ -10,7 +10,8 @@ Subcommands::
 
 Anything after ``--ros-args`` goes to ``rclpy.init`` (e.g. ``-r /start_pose:=/ns/start_pose``).
 Exit status: 0 done, 1 an error (one line on stderr naming the bag, topic or type and why), 2 a usage
-error (one line on stderr), 130 play interrupted by SIGINT (0 with ``--loop``).
+error (one line on stderr), 130 play interrupted by SIGINT (0 with ``--loop``), 141 stdout closed early
+(``| head -1``), silently.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from ccc_planner.bag.play import PlayOptions, play
 from ccc_planner.bag.record import DEFAULT_RECORD_TOPICS, RecordOptions, record
 from ccc_planner.bag.report import PROG, BagError, error
 from ccc_planner.bag.storage import STORAGES
+from ccc_planner.stdio import EXIT_BROKEN_PIPE, silence_stdout
 
 #: ``--clock`` without a value: Hz (ros2 bag play's default).
 DEFAULT_CLOCK_HZ = 40.0
@@ -171,7 +173,12 @@ def main(argv: list[str] | None = None) -> int:
     if args.command == "record" and args.out is not None and args.output is not None:
         top.error(f"record: give the output once, as OUT ({args.out}) or -o ({args.output})")
     try:
-        return _run(args, ros_args)
+        code = _run(args, ros_args)
+        sys.stdout.flush()  # here, where a closed pipe is handled, not at interpreter exit
+        return code
     except BagError as exc:
         error(str(exc))
         return 1
+    except BrokenPipeError:  # the reader went away (``ccc-bag info BAG | head -1``): stop quietly
+        silence_stdout(sys.stdout)
+        return EXIT_BROKEN_PIPE
