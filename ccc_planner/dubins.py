@@ -39,15 +39,18 @@ import numpy as np
 from .errors import InvalidInputError
 from .geometry import (
     ANGLE_SNAP,
+    MAX_UNREDUCED_HEADING,
     TWO_PI,
     Pose,
     Segment,
     Trajectory,
     arc_segment,
+    as_number,
     as_pose,
     heading_on_circle,
     normal_gap,
     positive_finite,
+    reduced_heading,
     straight_segment,
     turning_center,
     unsigned_angle,
@@ -310,22 +313,45 @@ def _unsigned_angle_np(angle: np.ndarray) -> np.ndarray:
     return np.where((a >= TWO_PI - ANGLE_SNAP) | (a < ANGLE_SNAP), 0.0, a)
 
 
+def _float_array(value: object, name: str) -> np.ndarray:
+    """``value`` as a float array: numbers only (as :func:`ccc_planner.geometry.as_number`: no text, bytes or
+    bools, ints within the float range)."""
+    try:
+        raw = np.asarray(value)
+        if not isinstance(value, np.ndarray) and raw.dtype.kind in "fiu":  # nested lists: bools became numbers
+            flat = np.asarray(value, dtype=object).ravel().tolist()
+            if any(issubclass(kind, (str, bytes, bool, np.bool_)) for kind in set(map(type, flat))):
+                raw = np.asarray(value, dtype=object)
+    except (TypeError, ValueError, OverflowError):
+        raise InvalidInputError(name, value, "must be an array of numbers") from None
+    if raw.dtype.kind == "O":  # Python objects (e.g. ints beyond int64): each must be a number
+        flat = [as_number(v, name) for v in raw.ravel().tolist()]
+        return np.array(flat, dtype=float).reshape(raw.shape)
+    if raw.dtype.kind not in "fiu":
+        raise InvalidInputError(name, value, f"must be an array of numbers, not of dtype {raw.dtype}")
+    return raw.astype(float, copy=False)
+
+
 def _validated_arrays(starts: object, goals: object, r_min: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     arrays = []
     for name, value in (("starts", starts), ("goals", goals)):
-        arr = np.asarray(value, dtype=float)
+        arr = _float_array(value, name)
         if arr.ndim != 2 or arr.shape[1] != 3:
             raise InvalidInputError(name, value, f"must have shape (N, 3), got {arr.shape}")
         bad = np.flatnonzero(~np.isfinite(arr).all(axis=1)) if not np.isfinite(arr).all() else ()
         if len(bad):
             raise InvalidInputError(f"{name}[{bad[0]}]", arr[bad[0]].tolist(), "every coordinate must be finite")
+        wide = np.flatnonzero(np.abs(arr[:, 2]) > MAX_UNREDUCED_HEADING)
+        if wide.size:  # as as_pose: headings reduced modulo 2 pi (exactly)
+            arr = arr.copy()
+            arr[wide, 2] = [reduced_heading(theta) for theta in arr[wide, 2].tolist()]
         arrays.append(arr)
     p, q = arrays
     if p.shape != q.shape:
         raise InvalidInputError("goals", goals, f"shape {q.shape} differs from starts' {p.shape}")
-    radii = np.full(p.shape[0], float(r_min)) if np.ndim(r_min) == 0 else None
+    radii = np.full(p.shape[0], as_number(r_min, "r_min")) if np.ndim(r_min) == 0 else None
     if radii is None:
-        radii = np.asarray(r_min, dtype=float)
+        radii = _float_array(r_min, "r_min")
         if radii.shape != (p.shape[0],):
             raise InvalidInputError("r_min", r_min, f"must be a scalar or shape ({p.shape[0]},)")
     bad = np.flatnonzero(~(np.isfinite(radii) & (radii > 0.0)))

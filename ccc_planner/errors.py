@@ -25,7 +25,10 @@ class InvalidInputError(CCCPlannerError, ValueError):
         self.name = name
         self.value = value
         self.reason = reason
-        super().__init__(f"invalid {name} = {value!r}: {reason}")
+        shown = repr(value)
+        if len(shown) > 80:  # e.g. an integer of 400 digits: its ends and its size
+            shown = f"{shown[:30]}...{shown[-10:]} ({len(shown)} characters)"
+        super().__init__(f"invalid {name} = {shown}: {reason}")
 
     def __reduce__(self):  # picklable (a batch worker process sends it back): rebuilt from its arguments
         return type(self), (self.name, self.value, self.reason)

@@ -14,6 +14,8 @@ Conventions (Definition of the signed radius, paper Definition 2):
 
 from __future__ import annotations
 
+import fractions
+import functools
 import math
 from typing import NamedTuple
 
@@ -88,39 +90,118 @@ def heading_on_circle(center: tuple[float, float], signed_radius: float, point: 
     return math.atan2(dx, -dy)
 
 
+#: Types refused where a number is expected: text (``"20"`` would convert) and booleans (``True`` would be 1).
+_NOT_NUMBERS = (str, bytes, bytearray, bool, np.bool_)
+#: Headings (radians) of larger magnitude are reduced modulo 2 pi (exactly) by :func:`as_pose`: the search takes
+#: differences of headings, which lose ~|theta| * 1e-16 rad, and a heading of 2e6 rad already misses its tolerance.
+MAX_UNREDUCED_HEADING = 1e4
+#: The supported minimum turning radii (metres): far inside the float range, so that curvatures, their squares
+#: and lengths up to ``MAX_LENGTH_RATIO * r_min`` neither overflow nor underflow.
+R_MIN_RANGE = (1e-100, 1e100)
+#: The longest length, and the largest start-goal distance, the planner supports, as a multiple of r_min: the
+#: paths are accurate to about 1e-12 of the problem's scale up to it (and the arithmetic overflows near 1e154 m).
+MAX_LENGTH_RATIO = 1e12
+#: Largest |x|, |y| of a pose (metres) relative to the pair's scale max(1, |AB|, r_min): beyond it the round-off
+#: of the absolute coordinates alone exceeds the 1e-9 (relative) tolerance of a path's poses.
+MAX_OFFSET_RATIO = 1e7
+
+
+def as_number(value: object, name: str) -> float:
+    """``value`` as a float: any real number (int within the float range, float, numpy number), but not text,
+    bytes or a bool.  Raises :class:`InvalidInputError` naming ``name`` otherwise."""
+    if type(value) is float:
+        return value
+    if isinstance(value, _NOT_NUMBERS):
+        raise InvalidInputError(name, value, f"must be a number, not {type(value).__name__}")
+    try:
+        return float(value)  # type: ignore[arg-type]
+    except OverflowError:
+        raise InvalidInputError(name, value, "is beyond the float range (about 1.8e308)") from None
+    except (TypeError, ValueError):
+        raise InvalidInputError(name, value, "must be a number") from None
+
+
+@functools.lru_cache(maxsize=1)
+def _exact_two_pi() -> fractions.Fraction:
+    """2 pi to 400 decimals (Machin's formula in integers): enough to reduce any finite float exactly."""
+    digits = 10**420
+
+    def arctan_inverse(x: int) -> int:  # arctan(1 / x) * digits
+        total, term, n, sign, x2 = 0, digits // x, 1, 1, x * x
+        while term:
+            total += sign * (term // n)
+            term //= x2
+            n += 2
+            sign = -sign
+        return total
+
+    return fractions.Fraction(2 * (16 * arctan_inverse(5) - 4 * arctan_inverse(239)), digits)
+
+
+def reduced_heading(theta: float) -> float:
+    """``theta`` (radians) reduced exactly modulo 2 pi to [-pi, pi] (correctly rounded) if its magnitude exceeds
+    ``MAX_UNREDUCED_HEADING``; smaller headings are returned unchanged."""
+    if -MAX_UNREDUCED_HEADING <= theta <= MAX_UNREDUCED_HEADING:
+        return theta
+    exact, two_pi = fractions.Fraction(theta), _exact_two_pi()
+    return float(exact - round(exact / two_pi) * two_pi)
+
+
 def as_pose(value: object, name: str) -> Pose:
-    """Validate a pose given as a 3-sequence of finite numbers and return a ``Pose``."""
+    """Validate a pose given as a 3-sequence of finite numbers (see :func:`as_number`) and return a ``Pose``,
+    its heading reduced by :func:`reduced_heading`."""
+    if isinstance(value, (str, bytes, bytearray)):
+        raise InvalidInputError(name, value, "a pose is three numbers (x metres, y metres, heading radians)")
     try:
         x, y, theta = value  # type: ignore[misc]
-        x, y, theta = float(x), float(y), float(theta)
     except (TypeError, ValueError):
         raise InvalidInputError(name, value, "a pose is three numbers (x metres, y metres, heading radians)") from None
+    if not (type(x) is float and type(y) is float and type(theta) is float):  # floats need no conversion
+        x, y, theta = as_number(x, f"{name}.x"), as_number(y, f"{name}.y"), as_number(theta, f"{name}.theta")
     if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(theta)):
         label = "x" if not math.isfinite(x) else "y" if not math.isfinite(y) else "heading"
         raise InvalidInputError(name, value, f"{label} must be finite")
-    return Pose(x, y, theta)
+    return Pose(x, y, reduced_heading(theta))
 
 
 def positive_finite(value: object, name: str) -> float:
-    """Validate a strictly positive finite number (e.g. r_min in metres)."""
-    try:
-        v = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise InvalidInputError(name, value, "must be a number") from None
+    """Validate a strictly positive finite number (e.g. r_min in metres; see :func:`as_number`)."""
+    v = as_number(value, name)
     if not math.isfinite(v) or v <= 0.0:
         raise InvalidInputError(name, value, "must be finite and > 0")
     return v
 
 
 def nonnegative_finite(value: object, name: str) -> float:
-    """Validate a finite number >= 0 (e.g. a desired length in metres)."""
-    try:
-        v = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise InvalidInputError(name, value, "must be a number") from None
+    """Validate a finite number >= 0 (e.g. a desired length in metres; see :func:`as_number`)."""
+    v = as_number(value, name)
     if not math.isfinite(v) or v < 0.0:
         raise InvalidInputError(name, value, "must be finite and >= 0")
     return v
+
+
+def check_supported(start: Pose, goal: Pose, r_min: float, length: float = 0.0) -> None:
+    """Refuse (:class:`InvalidInputError` naming the value and the supported range) a validated problem outside
+    the range the planner works in: r_min outside ``R_MIN_RANGE``, a length or start-goal distance above
+    ``MAX_LENGTH_RATIO * r_min``, a coordinate beyond ``MAX_OFFSET_RATIO`` times max(1, |AB|, r_min) (the
+    length left out: :func:`ccc_planner.reachability.reachable_lengths` checks the pair alone, the same way)."""
+    lo, hi = R_MIN_RANGE
+    if not lo <= r_min <= hi:
+        raise InvalidInputError("r_min", r_min, f"the supported minimum turning radii are [{lo:g}, {hi:g}] m")
+    longest = MAX_LENGTH_RATIO * r_min
+    if length > longest:
+        raise InvalidInputError("length", length, f"the largest supported length is {MAX_LENGTH_RATIO:g} x r_min "
+                                                  f"= {longest:.6g} m")
+    distance = math.hypot(goal.x - start.x, goal.y - start.y)
+    if distance > longest:
+        raise InvalidInputError("goal", tuple(goal), f"is {distance:.6g} m from the start; the largest supported "
+                                                     f"distance is {MAX_LENGTH_RATIO:g} x r_min = {longest:.6g} m")
+    farthest = MAX_OFFSET_RATIO * max(1.0, distance, r_min)
+    for name, pose in (("start", start), ("goal", goal)):
+        if max(abs(pose.x), abs(pose.y)) > farthest:
+            raise InvalidInputError(name, tuple(pose), f"a coordinate beyond {farthest:.6g} m ({MAX_OFFSET_RATIO:g} "
+                                                       "x max(1, |AB|, r_min)) loses the path's precision; "
+                                                       "plan in coordinates nearer the origin")
 
 
 class Segment(NamedTuple):

@@ -53,7 +53,17 @@ from .dubins import (
     candidate_pieces,
     paths_of_pieces,
 )
-from .geometry import TWO_PI, Pose, as_pose, nonnegative_finite, positive_finite
+from .geometry import (
+    MAX_LENGTH_RATIO,
+    MAX_OFFSET_RATIO,
+    R_MIN_RANGE,
+    TWO_PI,
+    Pose,
+    as_pose,
+    check_supported,
+    nonnegative_finite,
+    positive_finite,
+)
 
 #: Relative tolerance of the ``>=`` tests in the definitions of O1-O5.
 GE_TOL = 1e-12
@@ -133,10 +143,12 @@ def reachable_lengths(start: Pose, goal: Pose, r_min: float = 1.0) -> Reachabili
         r_min: minimum turning radius in metres (> 0).
 
     Raises:
-        InvalidInputError: a NaN / infinite coordinate or ``r_min <= 0``.
+        InvalidInputError: a NaN / infinite coordinate, ``r_min <= 0``, or a problem outside the supported
+            range (:func:`ccc_planner.geometry.check_supported`).
     """
     start, goal = as_pose(start, "start"), as_pose(goal, "goal")
     r_min = positive_finite(r_min, "r_min")
+    check_supported(start, goal, r_min)
     return _reachable_lengths(start, goal, r_min)[0]
 
 
@@ -430,8 +442,26 @@ def reachable_intervals(starts: object, goals: object, r_min: object = 1.0) -> R
 def reachable_intervals_and_pieces(starts: object, goals: object, r_min: object = 1.0
                                    ) -> tuple[ReachableIntervals, np.ndarray]:
     """:func:`reachable_intervals` and the Dubins candidate pieces ``(8, 3, N)`` (metres) it was computed
-    from (:func:`ccc_planner.dubins.candidate_segment_lengths` of the same pairs), for callers that need both."""
-    return _intervals_and_pieces(*_validated_arrays(starts, goals, r_min))
+    from (:func:`ccc_planner.dubins.candidate_segment_lengths` of the same pairs), for callers that need both.
+    Raises :class:`InvalidInputError` for bad input, or a pair outside the supported range (as
+    :func:`reachable_lengths`: :func:`ccc_planner.geometry.check_supported`)."""
+    p, q, r = _validated_arrays(starts, goals, r_min)
+    _check_supported_rows(p, q, r)
+    return _intervals_and_pieces(p, q, r)
+
+
+def _check_supported_rows(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> None:
+    """:func:`ccc_planner.geometry.check_supported` of every pair (N, 3), (N, 3), (N,) (metres, radians): a
+    vectorised test with the same bounds, then the scalar check of the first pair outside them (its error)."""
+    with np.errstate(over="ignore"):  # values near the float range are refused below anyway
+        distance = np.hypot(q[:, 0] - p[:, 0], q[:, 1] - p[:, 1])
+        farthest = MAX_OFFSET_RATIO * np.maximum.reduce([np.ones_like(r), distance, r])
+        coordinates = np.maximum(np.abs(p[:, :2]).max(axis=1), np.abs(q[:, :2]).max(axis=1))
+        bad = ~((R_MIN_RANGE[0] <= r) & (r <= R_MIN_RANGE[1]) & (distance <= MAX_LENGTH_RATIO * r)
+                & (coordinates <= farthest))
+    if bad.any():
+        i = int(np.argmax(bad))
+        check_supported(Pose(*p[i].tolist()), Pose(*q[i].tolist()), float(r[i]))
 
 
 def _intervals_and_pieces(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> tuple[ReachableIntervals, np.ndarray]:

@@ -8,7 +8,9 @@ into arrays of arc length ``s`` (metres from the start), position ``x, y``
   boundary (so both changeover points) exactly once, and the exact end
   ``s = traj.length``; consecutive samples are at most ``step`` apart (up to a
   round-off of ``SNAP * step``: a grid point that close to a boundary is
-  merged into the boundary);
+  merged into the boundary) and more than ``MERGE_GAP`` of the path's scale
+  apart (closer samples are merged, the later kept: a boundary over a grid
+  point, the end over a boundary; the gap then grows by at most that much);
 * boundaries carry the planner's own join poses and the last sample is the
   goal position, so nothing drifts; inside a segment poses come from the
   closed-form chord of a constant-curvature piece (exact for straights and for
@@ -39,6 +41,9 @@ from .geometry import TWO_PI, Segment, Trajectory, positive_finite
 MAX_SAMPLES = 1_000_000
 #: Grid points within ``SNAP * step`` of a segment boundary are merged into it.
 SNAP = 1e-9
+#: Samples closer than this (relative to the path's scale max(1, |AB|, length, r_min); at most half the step)
+#: are merged, the later kept (a boundary over a grid point, the end over both): no near-duplicate poses.
+MERGE_GAP = 1e-9
 
 
 @dataclass(frozen=True)
@@ -159,9 +164,30 @@ def sample_trajectory(traj: Trajectory, step: float) -> Samples:
     if not traj.segments:
         parts_x[-1][0], parts_y[-1][0], parts_th[-1][0] = start.x, start.y, start.theta
     arrays = [np.concatenate(p) for p in (parts_s, parts_x, parts_y, parts_th, parts_k)]
-    # a segment shorter than the float spacing of s would repeat a boundary: keep the later sample
-    keep = np.append(arrays[0][1:] > arrays[0][:-1], True)
+    keep = _merged(arrays[0], min(MERGE_GAP * _path_scale(traj), 0.5 * step))
     return Samples(*(a[keep] for a in arrays))
+
+
+def _path_scale(traj: Trajectory) -> float:
+    """max(1, |AB|, length, r_min) of the path (metres), the scale its tolerances are relative to."""
+    return max(1.0, math.dist(traj.start[:2], traj.goal[:2]), traj.length, traj.r_min)
+
+
+def _merged(s: np.ndarray, gap: float) -> np.ndarray:
+    """Which of the samples at arc lengths ``s`` (metres, non-decreasing) to keep so that consecutive kept ones
+    are more than ``gap`` apart: of a closer pair the later (a join over a grid point, the end over a join), but
+    never the first sample (the start), nor the last (the end) of a path of more than one sample."""
+    keep = np.ones(s.shape, dtype=bool)
+    while True:
+        idx = np.flatnonzero(keep)
+        close = np.flatnonzero(np.diff(s[idx]) <= gap)
+        if close.size == 0:
+            return keep
+        if idx.size == 2:  # the start and the end of a path shorter than the gap: both stay
+            return keep if s[idx[1]] > s[idx[0]] else np.eye(1, s.size, s.size - 1, dtype=bool)[0]
+        earlier, later = idx[close], idx[close + 1]
+        keep[np.where(earlier == 0, later, earlier)] = False
+        keep[-1] = True
 
 
 def arrival_times(samples: Samples, speed: float, t0: float = 0.0) -> np.ndarray:

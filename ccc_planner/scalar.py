@@ -27,9 +27,9 @@ from typing import NamedTuple
 from .ccc import COS_K_ZERO, HALF_PI, _new_tuple
 from .geometry import ANGLE_SNAP, TWO_PI, Pose, normal_gap
 
-__all__ = ["CHANGEOVER_TOL", "KEY_DECIMALS", "SIGN_PAIRS", "Family", "Member", "best_member", "consistency_error",
-           "evaluate", "family", "family_search", "is_candidate", "is_changeover", "is_well_formed", "paper_key",
-           "path_row"]
+__all__ = ["CHANGEOVER_TOL", "KEY_DECIMALS", "PRECISE_FRACTION", "ROOT_TOL_FRACTION", "SIGN_PAIRS", "Family",
+           "Member", "best_member", "consistency_error", "evaluate", "family", "family_search", "is_candidate",
+           "is_changeover", "is_well_formed", "paper_key", "path_row"]
 
 #: Terminal-radius signs (r1, r3) of the four families of the paper's strategies (both searches' order).
 SIGN_PAIRS = ((1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0))
@@ -41,6 +41,14 @@ _PI_3 = math.pi / 3
 #: Curvatures (1/m) within this fraction of the larger of two are the same in the objectives (both searches'):
 #: a join between them is no changeover (two arcs of one radius to a few ulps, which round-off alone tells apart).
 CHANGEOVER_TOL = 1e-9
+#: The root-finders stop where the length is within this fraction of the length tolerance ``ftol`` of the target
+#: (1e-13 of the problem's scale for ``solver.LENGTH_TOL``): regula falsi converges superlinearly, so the paths'
+#: lengths come out at round-off for about one more step, while members are still accepted within ``ftol``.
+ROOT_TOL_FRACTION = 1e-3
+#: Candidates whose length is within this fraction of ``ftol`` of the target (1e-12 of the problem's scale) rank
+#: before the others, whatever their objective: a member at an end of a piece of l(k) within ``ftol`` of the
+#: target (e.g. the Dubins path for l_m + 1e-12) is a path of the length only to that tolerance.
+PRECISE_FRACTION = 1e-2
 #: Decimals (of 1/m and m) the objectives compare peak curvature, curvature jump and radius to: members equal
 #: to that are ties, broken by family and k, whichever search found them.
 KEY_DECIMALS = 9
@@ -430,6 +438,7 @@ def _regula_falsi(f: Family, iv: _Interval, a: float, b: float, fa: float, fb: f
     square = a == 0.0 or b == 0.0
     if square:
         a, b = a * abs(a), b * abs(b)
+    rtol = ROOT_TOL_FRACTION * ftol
     for it in range(200):
         denom = fb - fa
         rf = (a * fb - b * fa) / denom if denom != 0 else 0.5 * (a + b)
@@ -437,7 +446,7 @@ def _regula_falsi(f: Family, iv: _Interval, a: float, b: float, fa: float, fb: f
         offset = math.copysign(math.sqrt(abs(c)), c) if square else c
         parts = _arcs_near(f, iv, offset)
         fc = parts[11] - target
-        if abs(fc) <= ftol or abs(b - a) <= max(4e-16 * abs(c), 1e-300):
+        if abs(fc) <= rtol or abs(b - a) <= max(4e-16 * abs(c), 1e-300):
             break
         if (fc > 0.0) != (fb > 0.0) or fc != fc:  # the root lies between b and c
             a, fa = b, fb
@@ -473,6 +482,7 @@ def family_search(f: Family, index: int, target: float, r_min: float, ftol: floa
     roots: list[Member] = []
     if not f.exists:
         return low, high, roots
+    rtol = ROOT_TOL_FRACTION * ftol
     brackets = []
     for iv in _intervals(f, target, r_min, fixed):
         lo, hi, f_lo, f_hi = iv.off_lo, iv.off_hi, iv.f_lo, iv.f_hi
@@ -482,13 +492,14 @@ def family_search(f: Family, index: int, target: float, r_min: float, ftol: floa
                 m = evaluate(f, index, iv.pole, offset, iv.loop1, iv.loop3)
                 if is_candidate(f, m, target, r_min, ftol):
                     bucket.append(m)
-            continue  # an exact match at an end: no bracket
+            if min(abs(f_lo), abs(f_hi)) <= rtol:
+                continue  # an exact match at an end: no bracket (but a root beside an inexact match is sought)
         # a straight middle running backwards makes l infinite at the pole: approach it
         if f_hi == math.inf and f_lo < 0.0:
             hi, f_hi = _approach_pole(f, iv, target, True)
         elif f_lo == math.inf and f_hi < 0.0:
             lo, f_lo = _approach_pole(f, iv, target, False)
-        if _opposite(f_lo, f_hi) and abs(f_lo) > ftol and abs(f_hi) > ftol:
+        if _opposite(f_lo, f_hi) and abs(f_lo) > rtol and abs(f_hi) > rtol:
             brackets.append((iv, lo, hi, f_lo, f_hi))
     for iv, lo, hi, f_lo, f_hi in brackets:
         for a, b, fa, fb in _subdivided(f, iv, lo, hi, f_lo, f_hi, target, fractions):
@@ -546,6 +557,7 @@ def best_member(start: Pose, goal: Pose, target: float, r_min: float, ftol: floa
                                                                      fractions)):
             bucket += [(f, m) for m in members]
     found = low + high + roots  # the vectorised search's order: ties go to the first (a stable sort)
-    # the first well-formed candidate in objective order is the minimum over the well-formed ones
-    return next((fm for fm in sorted(found, key=lambda fm: paper_key(*fm)) if is_well_formed(fm[0], fm[1], ftol)),
-                None)
+    # the first well-formed candidate in (precision, objective) order is the minimum over the well-formed ones
+    precise = PRECISE_FRACTION * ftol
+    ranked = sorted(found, key=lambda fm: (abs(fm[1].length - target) > precise, paper_key(*fm)))
+    return next((fm for fm in ranked if is_well_formed(fm[0], fm[1], ftol)), None)

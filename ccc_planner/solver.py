@@ -60,7 +60,17 @@ from .ccc import (
 )
 from .dubins import DubinsPath, candidate_segment_lengths, dubins_candidates
 from .errors import InvalidInputError, PlanningFailure, UnreachableLengthError
-from .geometry import TWO_PI, Pose, Segment, Trajectory, arc_segment, as_pose, nonnegative_finite, positive_finite
+from .geometry import (
+    TWO_PI,
+    Pose,
+    Segment,
+    Trajectory,
+    arc_segment,
+    as_pose,
+    check_supported,
+    nonnegative_finite,
+    positive_finite,
+)
 from .reachability import (
     Reachability,
     _reachable_lengths,
@@ -68,7 +78,15 @@ from .reachability import (
     snap_length,
     uncached_reachable_lengths,
 )
-from .scalar import CHANGEOVER_TOL, KEY_DECIMALS, LOOP_MARGIN, SIGN_PAIRS, is_changeover
+from .scalar import (
+    CHANGEOVER_TOL,
+    KEY_DECIMALS,
+    LOOP_MARGIN,
+    PRECISE_FRACTION,
+    ROOT_TOL_FRACTION,
+    SIGN_PAIRS,
+    is_changeover,
+)
 
 OBJECTIVES = ("paper", "smoothest")
 #: Uniform cut points of the first search.  The other cut points (k_a, k_b, |r2| = r_min, the straight
@@ -89,12 +107,15 @@ def problem_scale(start: Pose, goal: Pose, length: float, r_min: float) -> float
 
 
 def _validate(start: object, goal: object, length: object, r_min: object, objective: str) -> tuple:
+    """Validated ``(start, goal, length, r_min)`` (:func:`ccc_planner.geometry.as_pose` and friends, and the
+    planner's supported range, :func:`ccc_planner.geometry.check_supported`)."""
     a = as_pose(start, "start")
     b = as_pose(goal, "goal")
     r = positive_finite(r_min, "r_min")
     L = nonnegative_finite(length, "length")
-    if objective not in OBJECTIVES:
+    if not isinstance(objective, str) or objective not in OBJECTIVES:
         raise InvalidInputError("objective", objective, f"must be one of {', '.join(OBJECTIVES)}")
+    check_supported(a, b, r, L)
     return a, b, L, r
 
 
@@ -189,7 +210,8 @@ def _regula_falsi(g: FamilyGeometry, pole, a, b, fa, fb, loop1, loop3, target, f
         offset = np.where(square, np.copysign(np.sqrt(np.abs(c)), c), c)
         m = evaluate(g, pole, loop1, loop3, offset)
         fc = m.length - target
-        done = done | (np.abs(fc) <= ftol) | (np.abs(b - a) <= np.maximum(4e-16 * np.abs(c), 1e-300))
+        collapsed = np.abs(b - a) <= np.maximum(4e-16 * np.abs(c), 1e-300)
+        done = done | (np.abs(fc) <= ROOT_TOL_FRACTION * ftol) | collapsed
         if done.all():
             break
         # the root lies between b and c: a <- b; else it stays in [a, c]: weight fa down (Anderson-Bjoerck)
@@ -308,7 +330,7 @@ def _solve_families(g: FamilyGeometry, target: np.ndarray, r_min: np.ndarray, ft
         off_hi[idx], f_hi[idx] = np.where(at_hi, new_off, off_hi[idx]), np.where(at_hi, new_f, f_hi[idx])
         off_lo[idx], f_lo[idx] = np.where(at_hi, off_lo[idx], new_off), np.where(at_hi, f_lo[idx], new_f)
     bracket = ok & np.isfinite(f_lo) & np.isfinite(f_hi) & (np.sign(f_lo) * np.sign(f_hi) < 0)
-    bracket &= (np.abs(f_lo) > tol) & (np.abs(f_hi) > tol)
+    bracket &= (np.abs(f_lo) > ROOT_TOL_FRACTION * tol) & (np.abs(f_hi) > ROOT_TOL_FRACTION * tol)
     if bracket.any():
         idx = np.nonzero(bracket)
         sub, pb, l1b, l3b, tb = _take2(gg, idx), pole[idx], loop1[idx], loop3[idx], tgt[idx[0], 0]
@@ -586,7 +608,8 @@ def _best_family_members(starts, goals, lengths, r_mins, scale, grid: int, build
     sub = g.take(fam)
     changeovers, peak, jump = member_keys(sub, m)
     query = fam // 4
-    order = np.lexsort((m.k, fam, jump, peak, changeovers, query))
+    imprecise = np.abs(m.length - np.repeat(lengths, 4)[fam]) > PRECISE_FRACTION * LENGTH_TOL * scale[fam // 4]
+    order = np.lexsort((m.k, fam, jump, peak, changeovers, imprecise, query))
     first = order[np.r_[True, query[order][1:] != query[order][:-1]]]
     built = first if build is None else first[build[query[first]]]
     paths = member_trajectories(sub, m, built, r_mins[query[built]], lengths[query[built]])
@@ -618,12 +641,15 @@ def build_choices(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_
 
 def _paper_choice(start: Pose, goal: Pose, length: float, r_min: float, family_best: Trajectory | None,
                   candidates: Sequence[DubinsPath] | None = None):
-    """Pick between the best family member and exactly matching Dubins paths (ties: family)."""
+    """Pick between the best family member and exactly matching Dubins paths (ties: family; paths within
+    ``PRECISE_FRACTION`` of the length tolerance of ``length`` first, as :func:`ccc_planner.scalar.best_member`)."""
     pool = [] if family_best is None else [family_best]
     pool += _dubins_paths(start, goal, length, r_min, candidates)
     if not pool:
         return None
-    return min(pool, key=_paper_key)  # min is stable: the family member wins ties
+    precise = PRECISE_FRACTION * LENGTH_TOL * problem_scale(start, goal, length, r_min)
+    # min is stable: the family member wins ties
+    return min(pool, key=lambda p: (abs(p.length - length) > precise, _paper_key(p)))
 
 
 def _dubins_length_match(starts, goals, lengths, r_mins, scale, pieces: np.ndarray | None = None) -> np.ndarray:
@@ -686,7 +712,7 @@ def choose_paths(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_m
     for i in todo.tolist():  # last resort: terminal radii above r_min, then poses equal to within tolerance
         a, b, L, r = poses_a[i], poses_b[i], length_list[i], r_list[i]
         paths = (_varied_radius_paths(a, b, L, r) or _wide_loop_paths(a, b, L, r)
-                 or _nearly_coincident_paths(a, b, L, r))
+                 or _nearly_coincident_paths(a, b, L, r) or _largest_radius_paths(a, b, L, r))
         out[i] = min(paths, key=_paper_key) if paths else None
     return out
 
@@ -702,6 +728,14 @@ def _nearly_coincident_paths(start: Pose, goal: Pose, length: float, r_min: floa
     return [p._replace(goal=goal) for p in _coincident_paths(start, length, r_min)]
 
 
+def _largest_radius_paths(start: Pose, goal: Pose, length: float, r_min: float) -> list[Trajectory]:
+    """The path of :func:`_smoothest_path` (one radius rho >= r_min throughout), if any: the last resort where the
+    +-r_min families are ill-conditioned, e.g. a goal 2e-9 m from the start with a near-full loop l_m
+    (d(o1, o3) ~ 1e-9 m), so that no member of a length just above l_m is found."""
+    path = _smoothest_path(start, goal, length, r_min)
+    return [] if path is None else [path]
+
+
 def _paper_candidates(start: Pose, goal: Pose, length: float, r_min: float) -> list[Trajectory]:
     if _is_coincident(start, goal, r_min):
         return _coincident_paths(start, length, r_min)
@@ -712,7 +746,8 @@ def _paper_candidates(start: Pose, goal: Pose, length: float, r_min: float) -> l
         paths = _family_paths(start, goal, length, r_min, r1, r3, grid=FINE_GRID_POINTS)
     if not paths:
         paths = (_varied_radius_paths(start, goal, length, r_min) or _wide_loop_paths(start, goal, length, r_min)
-                 or _nearly_coincident_paths(start, goal, length, r_min))
+                 or _nearly_coincident_paths(start, goal, length, r_min)
+                 or _largest_radius_paths(start, goal, length, r_min))
     return _dedupe(paths)
 
 
@@ -746,8 +781,10 @@ def _reachable_margin(start: Pose, goal: Pose, length: float, radius: float) -> 
 
 
 #: :func:`largest_radius` stops when the length lies this close (relative to the problem's scale) to an end of
-#: the set: a tenth of the length tolerance, so the Dubins path at that end is a path of the length.
-RADIUS_DEPTH_TOL = 1e-11
+#: the set: a tenth of the 1e-12 length precision, so the Dubins path at that end is a path of the length.
+RADIUS_DEPTH_TOL = 1e-13
+#: ... or when its bracket of radii is this narrow (relative): a few ulps.
+RADIUS_BRACKET_TOL = 1e-15
 #: :func:`largest_radius` looks no further than this times the problem's scale (a straight at the straight's
 #: length is reachable with any radius; far beyond the scale the pair would count as coincident).
 LARGEST_RADIUS_FACTOR = 1e6
@@ -755,8 +792,8 @@ LARGEST_RADIUS_FACTOR = 1e6
 
 def largest_radius(start: Pose, goal: Pose, length: float, r_min: float) -> float | None:
     """The largest radius rho >= ``r_min`` (metres; until ``length`` lies within ``RADIUS_DEPTH_TOL`` of the
-    scale of an end of the set, or to 1e-12 relative; rounded down) such that ``length`` is reachable with
-    minimum turning radius rho; ``None`` if ``length`` is not reachable with ``r_min`` itself.
+    scale of an end of the set, or to ``RADIUS_BRACKET_TOL`` relative; rounded down) such that ``length`` is
+    reachable with minimum turning radius rho; ``None`` if ``length`` is not reachable with ``r_min`` itself.
 
     A path whose curvature is bounded by 1/rho2 is bounded by 1/rho1 for rho1 < rho2, so the reachable sets
     shrink as rho grows and a length's membership changes once: rho is found by bracketing (doubling) and
@@ -781,7 +818,7 @@ def largest_radius(start: Pose, goal: Pose, length: float, r_min: float) -> floa
     x_lo, x_hi, depth = lo, hi, f_lo  # depth: the true margin at x_lo (f_lo may be weighted down)
     side = 0
     for _ in range(200):
-        if x_hi - x_lo <= 1e-12 * x_lo or depth <= RADIUS_DEPTH_TOL * scale:
+        if x_hi - x_lo <= RADIUS_BRACKET_TOL * x_lo or depth <= RADIUS_DEPTH_TOL * scale:
             break
         x = x_hi - f_hi * (x_hi - x_lo) / (f_hi - f_lo)
         if not x_lo < x < x_hi:

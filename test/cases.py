@@ -24,6 +24,7 @@ from validator import check_path
 
 from ccc_planner import plan, reachable_lengths
 from ccc_planner.errors import InvalidInputError, UnreachableLengthError
+from ccc_planner.geometry import MAX_LENGTH_RATIO, MAX_OFFSET_RATIO, R_MIN_RANGE
 from ccc_planner.reachability import Reachability
 
 TWO_PI = 2.0 * math.pi
@@ -263,6 +264,30 @@ def _heading_wrap_pair(u: Sequence[float]) -> tuple[tuple, tuple, float]:
     return (start[0], start[1], start[2] + TWO_PI * n1), (goal[0], goal[1], goal[2] + TWO_PI * n2), r
 
 
+def _extreme_heading_pair(u: Sequence[float]) -> tuple[tuple, tuple, float]:
+    """Headings of magnitude 1e3 .. 1e15 rad (now and then 1e300), both poses independently."""
+    start, goal, r = _random_pair(u)
+
+    def far(theta: float, v: float, w: float) -> float:
+        magnitude = 1e300 * v if w < 0.1 else 10.0 ** (3.0 + 12.0 * v)
+        return theta + (magnitude if w < 0.55 else -magnitude)
+
+    return (start[0], start[1], far(start[2], u[7], u[8])), (goal[0], goal[1], far(goal[2], u[11], u[10])), r
+
+
+def _close_pair(u: Sequence[float]) -> tuple[tuple, tuple, float]:
+    """Poses 3e-9 .. 5e-7 r_min apart (position, heading x r_min or both): the k-parametrisation is
+    ill-conditioned there (d(o1, o3) ~ the gap) and l_m may be a near-full loop."""
+    start = _pose(u[0], u[1], u[2])
+    r = _radius(u[6])
+    delta = 3e-9 * (5e-7 / 3e-9) ** u[3] * r
+    which = _choice(("position", "heading", "both"), u[4])
+    dx = delta * math.cos(TWO_PI * u[5]) if which != "heading" else 0.0
+    dy = delta * math.sin(TWO_PI * u[5]) if which != "heading" else 0.0
+    dth = delta / r * (1 if u[5] > 0.5 else -1) if which != "position" else 0.0
+    return start, (start[0] + dx, start[1] + dy, start[2] + dth), r
+
+
 PAIR_KINDS: dict[str, Callable[[Sequence[float]], tuple[tuple, tuple, float]]] = {
     "random": _random_pair,
     "coincident": _coincident_pair,
@@ -273,6 +298,8 @@ PAIR_KINDS: dict[str, Callable[[Sequence[float]], tuple[tuple, tuple, float]]] =
     "word_endpoint": _word_endpoint_pair,
     "extreme_radius": _extreme_radius_pair,
     "heading_wrap": _heading_wrap_pair,
+    "extreme_heading": _extreme_heading_pair,
+    "close_pair": _close_pair,
 }
 
 _NAN, _INF = float("nan"), float("inf")
@@ -286,7 +313,43 @@ BAD_VALUES: tuple[tuple[str, object], ...] = (
     ("length", None), ("length", "long"), ("r_min", None), ("r_min", "one"), ("length", [1.0]),
     ("objective", "fastest"), ("objective", ""),
 )
-KINDS: tuple[str, ...] = (*PAIR_KINDS, "bad_input")
+#: Kinds whose inputs are built by :func:`build_case` itself: bad values, lengths around and far beyond the
+#: largest supported length (``MAX_LENGTH_RATIO * r_min``), Python ints within and beyond the float range.
+SPECIAL_KINDS: tuple[str, ...] = ("bad_input", "huge_length", "huge_integer")
+KINDS: tuple[str, ...] = (*PAIR_KINDS, *SPECIAL_KINDS)
+#: The fields a huge_integer case puts an int into.
+INTEGER_FIELDS = ("start.x", "start.y", "start.theta", "goal.x", "goal.y", "goal.theta", "length", "r_min")
+
+
+def _huge_length(reach: Reachability, u: Sequence[float]) -> float:
+    """A length (m) from 1e6 to 1e18 r_min, at the largest supported length (to 1e-12), or 1e156 m."""
+    r = reach.r_min
+    if u[10] < 0.2:
+        return MAX_LENGTH_RATIO * r * (1.0 + _choice((-1e-12, 0.0, 1e-12), u[11]))
+    if u[10] < 0.3:
+        return 1e156
+    return max(reach.l_m, r * 10.0 ** (6.0 + 12.0 * u[9]))
+
+
+def _with_integer(values: dict, u: Sequence[float], reach: Reachability) -> tuple[str, int]:
+    """Put a Python int into one field of ``values``: of 309 to 400 digits (beyond the float range, either
+    sign), or one within it (a rounded coordinate or heading, a length at least l_m, r_min 1)."""
+    what = _choice(INTEGER_FIELDS, u[10])
+    if u[11] < 0.5:
+        value = (1 if u[8] < 0.5 else -1) * 10 ** (308 + int(92 * u[9]))
+    elif what == "length":
+        value = math.ceil(reach.l_m) + int(10 * u[9])
+    elif what == "r_min":
+        value = 1
+    else:
+        name, attr = what.split(".")
+        value = round(values[name][("x", "y", "theta").index(attr)])
+    if "." in what:
+        name, attr = what.split(".")
+        values[name][("x", "y", "theta").index(attr)] = value
+    else:
+        values[what] = value
+    return what, value
 
 
 def build_case(kind: str, u: Sequence[float], objective: str = "paper") -> Case:
@@ -310,6 +373,16 @@ def build_case(kind: str, u: Sequence[float], objective: str = "paper") -> Case:
         s, g = values["start"], values["goal"]
         return Case(tuple(s) if isinstance(s, list) else s, tuple(g) if isinstance(g, list) else g,
                     values["length"], values["r_min"], values["objective"], kind, what, u)
+    if kind in ("huge_length", "huge_integer"):
+        start, goal, r = _random_pair(u)
+        reach = reachable_lengths(start, goal, r)
+        if kind == "huge_length":
+            return Case(start, goal, _huge_length(reach, u), r, objective, kind, "huge", u)
+        values = {"start": list(start), "goal": list(goal), "length": pick_length(reach, "interior", u[7]),
+                  "r_min": r}
+        what, _ = _with_integer(values, u, reach)
+        return Case(tuple(values["start"]), tuple(values["goal"]), values["length"], values["r_min"], objective,
+                    kind, what, u)
     start, goal, r = PAIR_KINDS[kind](u)
     reach = reachable_lengths(start, goal, r)
     mode = _choice(LENGTH_MODES, u[9])
@@ -320,7 +393,31 @@ def build_case(kind: str, u: Sequence[float], objective: str = "paper") -> Case:
 
 
 def _is_number(v: object) -> bool:
-    return isinstance(v, (int, float, np.floating, np.integer)) and not isinstance(v, bool)
+    """A real number within the float range (ints beyond it are refused), not a bool."""
+    if not isinstance(v, (int, float, np.floating, np.integer)) or isinstance(v, (bool, np.bool_)):
+        return False
+    try:
+        float(v)
+    except OverflowError:
+        return False
+    return True
+
+
+def canonical_pose(pose: Sequence[float]) -> tuple[float, float, float]:
+    """``pose`` as floats, a heading beyond 1e4 rad replaced by the same direction in [-pi, pi] (libm's sin and
+    cos reduce their argument exactly): the validator's own sums of such a heading would lose its precision."""
+    x, y, theta = (float(v) for v in pose)
+    return (x, y, theta if abs(theta) <= 1e4 else math.atan2(math.sin(theta), math.cos(theta)))
+
+
+def unsupported(start: Sequence[float], goal: Sequence[float], length: float, r_min: float) -> bool:
+    """Whether the documented supported range refuses the problem: r_min outside ``R_MIN_RANGE``, a length or
+    a start-goal distance above ``MAX_LENGTH_RATIO * r_min``, a coordinate beyond ``MAX_OFFSET_RATIO`` times
+    max(1, distance, r_min)."""
+    distance = math.dist(start[:2], goal[:2])
+    if not R_MIN_RANGE[0] <= r_min <= R_MIN_RANGE[1] or max(length, distance) > MAX_LENGTH_RATIO * r_min:
+        return True
+    return max(abs(v) for v in (*start[:2], *goal[:2])) > MAX_OFFSET_RATIO * max(1.0, distance, r_min)
 
 
 def _pose_ok(p: object) -> bool:
@@ -340,7 +437,10 @@ def expect_invalid(case: Case) -> bool:
         return True
     if not (_is_number(case.r_min) and math.isfinite(case.r_min) and case.r_min > 0):  # type: ignore[arg-type]
         return True
-    return case.objective not in ("paper", "smoothest")
+    if case.objective not in ("paper", "smoothest"):
+        return True
+    return unsupported(canonical_pose(case.start), canonical_pose(case.goal), float(case.length),  # type: ignore[arg-type]
+                       float(case.r_min))  # type: ignore[arg-type]
 
 
 def check_case(case: Case, planner: Callable[..., object] = plan) -> Outcome:
@@ -379,7 +479,7 @@ def check_case(case: Case, planner: Callable[..., object] = plan) -> Outcome:
     dt = time.perf_counter() - t0
     if not reachable:
         return Outcome("path", [f"returned a path although {length!r} not in {reach.intervals}"], dt, expected)
-    problems = check_path(traj, start, goal, length, r_min)
+    problems = check_path(traj, canonical_pose(start), canonical_pose(goal), length, r_min)
     if getattr(traj, "desired_length", length) != length:
         problems.append(f"traj.desired_length {traj.desired_length!r} != {length!r}")
     return Outcome("path", problems, dt, expected)

@@ -2,7 +2,8 @@
 
 Contract checked by ``cases.check_case`` on every input: a path that passes ``test/validator.py`` exactly when
 ``reachable_lengths(...).contains(L)``, ``UnreachableLengthError`` exactly when not, ``InvalidInputError`` for
-bad input (NaN, inf, r_min <= 0, length < 0, wrong shape or type, unknown objective); never another exception
+bad input (NaN, inf, r_min <= 0, length < 0, wrong shape or type, text, bools, ints beyond the float range, unknown
+objective, a problem outside the supported range: see ``cases.unsupported``); never another exception
 (``PlanningFailure`` included), never an invalid path.
 
 Hypothesis runs derandomised (fixed examples, no database) without its shrink phase, so the file's run time is
@@ -15,7 +16,17 @@ import math
 
 import numpy as np
 import pytest
-from cases import BAD_VALUES, KINDS, N_UNIFORMS, PAIR_KINDS, Case, build_case, check_case, reachable_cases
+from cases import (
+    BAD_VALUES,
+    KINDS,
+    N_UNIFORMS,
+    PAIR_KINDS,
+    Case,
+    build_case,
+    canonical_pose,
+    check_case,
+    reachable_cases,
+)
 from hypothesis import Phase, given, settings
 from hypothesis import strategies as st
 from validator import check_path, geometry_differences
@@ -245,6 +256,13 @@ FUZZ_REGRESSIONS = {
     "smoothest_zero_length_near_coincident": Case(
         (2.8089393570399657, 2.2811609213161965, 2.013144499546631),
         (2.8089393570399657, 2.2811609213161965, 2.013144499505522), 0.0, 2.1709488815022437, "smoothest"),
+    # poses 1.8e-9 m / 3.2e-9 rad apart, l_m a near-full LSL loop, L = l_m + 1.4e-9: PlanningFailure (the +-r_min
+    # families are ill-conditioned, d(o1, o3) ~ 1e-9 m; fixed by the one-radius path of the largest radius)
+    "close_pair_near_full_loop_l_m_p": Case(
+        (-8.733396013134815, -0.8373476678532876, 0.5287386341582124),
+        (-8.733396011429253, -0.837347667217281, 0.5287386309596707), 3.575754185187376, 0.5690989533501418),
+    # heading 2e6 rad: differences of headings lost 5e-10 rad, so most requests got PlanningFailure
+    "heading_2e6": Case((-3.0, 1.0, 2e6), (4.0, 2.0, -1e6), 14.0, 1.0),
     "smoothest_l1_near_coincident": Case(
         (-3.63361945445952, -6.1382713809498, 3.078694782141755),
         (-3.63361945445952, -6.1382713809498, 3.078694782176218), 0.0, 0.6184474655050862, "smoothest"),
@@ -290,7 +308,8 @@ def test_plan_and_plan_batch_agree(kind: str, u: list[float]) -> None:
         return
     assert not isinstance(batched, Exception), (case.call_repr(), batched)
     for path in (single, batched):
-        assert not check_path(path, case.start, case.goal, case.length, case.r_min), case.call_repr()
+        assert not check_path(path, canonical_pose(case.start), canonical_pose(case.goal), case.length, case.r_min), (
+            case.call_repr())
     scale = max(1.0, case.length, case.r_min, math.dist(case.start[:2], case.goal[:2]))
     if geometry_differences(single, batched, scale) and _paper_key(single) != _paper_key(batched):
         neighbours = plan_batch(_one_ulp_neighbours(request))
