@@ -1,8 +1,11 @@
 # Default parameters of ccc_planner_node (`make run`, or
 #   ros2 run ccc_planner ccc_planner_node --ros-args --params-file config/ccc_planner.yaml
 #   ros2 launch ccc_planner ccc_planner.launch.py).
-# "/**" applies them whatever the node is named or remapped to.
-# The values are the node's own defaults (ccc_planner/ros/node.py PARAMETERS).
+# "/**" applies them whatever the node is named or remapped to. A key naming one node must be the
+# node's name, `ccc_planner` (or `/<namespace>/ccc_planner`), not the executable's `ccc_planner_node`;
+# the node warns at start-up about keys that reach no node here and about unknown parameter names.
+# The doubles accept integers (2 is read as 2.0).
+# The values are the node's own defaults (ccc_planner/ros/parameters.py PARAMETERS).
 /**:
   ros__parameters:
     # minimum turning radius r_min of the vehicle [m] (> 0)

@@ -18,6 +18,9 @@ from ccc_planner_msgs.srv import ComputePath, GetReachableLengths  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped  # noqa: E402
 from nav_msgs.msg import Path  # noqa: E402
+from rcl_interfaces.msg import Parameter as RclParameter  # noqa: E402
+from rcl_interfaces.msg import ParameterType, ParameterValue  # noqa: E402
+from rcl_interfaces.srv import SetParameters  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy  # noqa: E402
 from ros_helpers import (  # noqa: E402
@@ -34,13 +37,14 @@ from ros_helpers import (  # noqa: E402
     wait_for_publishers,
 )
 from rosgraph_msgs.msg import Clock  # noqa: E402
-from std_msgs.msg import Float64  # noqa: E402
+from std_msgs.msg import Float64, Header  # noqa: E402
 from validator import assert_valid_path  # noqa: E402
 from visualization_msgs.msg import Marker, MarkerArray  # noqa: E402
 
 from ccc_planner import reachable_lengths  # noqa: E402
-from ccc_planner.errors import format_intervals  # noqa: E402
+from ccc_planner.errors import InvalidInputError, format_intervals  # noqa: E402
 from ccc_planner.ros import node as node_module  # noqa: E402
+from ccc_planner.ros import planning as planning_module  # noqa: E402
 from ccc_planner.ros.node import DIAGNOSTIC_NAME, CCCPlannerNode  # noqa: E402
 
 pytestmark = pytest.mark.ros
@@ -456,7 +460,7 @@ def compute(p: Planner, request: ComputePath.Request) -> ComputePath.Response:
     resp = p.ros.call(ComputePath, f"{p.fqn}/compute_path", request)
     if resp.error_code == R.NONE:
         cfg = p.node.config
-        step = max(cfg.path_resolution, request.desired_length / (node_module.MAX_PATH_POSES - 4))
+        step = max(cfg.path_resolution, request.desired_length / (planning_module.MAX_PATH_POSES - 4))
         start, goal = pose_tuple(request.start), pose_tuple(request.goal)
         check_path_from_inputs(resp.path, [start], [goal], [request.desired_length], cfg.r_min, step)
     return resp
@@ -489,6 +493,15 @@ def test_bad_input_topics_clear_and_recover(planner: Planner, case: str) -> None
     planner.send(pose_msg(*START), pose_msg(*GOAL), LENGTH)
     check_plan(*planner.wait_plan(LENGTH), START, GOAL, LENGTH)
     planner.status(lambda s: s.level == DiagnosticStatus.OK and values(s)["word"] != "")
+
+
+def test_huge_frame_id_is_refused_not_planned(service_planner: Planner) -> None:
+    """A 100 000-character frame id on start and goal (each Path pose would repeat it: 25 MB for 250 poses,
+    5 GB for the 50 000 of a huge length) is refused with its length, and the node keeps answering."""
+    frame = "m" * 100_000
+    resp = compute(service_planner, _request(pose_msg(*START, frame=frame), pose_msg(*GOAL, frame=frame), LENGTH))
+    assert resp.error_code == R.INVALID_INPUT and "100000 characters" in resp.error_msg, resp.error_msg[:200]
+    assert compute(service_planner, _request(pose_msg(*START), pose_msg(*GOAL), LENGTH)).error_code == R.NONE
 
 
 def test_slightly_unnormalised_quaternion_is_accepted(service_planner: Planner) -> None:
@@ -535,7 +548,7 @@ def test_unexpected_exception_is_unknown_and_node_survives(planner: Planner, mon
     def boom(*args, **kwargs):
         raise RuntimeError("boom")
 
-    monkeypatch.setattr(node_module, "plan_with_reachability", boom)
+    monkeypatch.setattr(planning_module, "plan_with_reachability", boom)
     resp = compute(planner, _request(pose_msg(*START), pose_msg(*GOAL), LENGTH))
     assert resp.error_code == R.UNKNOWN and "boom" in resp.error_msg
     planner.send(pose_msg(*START), pose_msg(*GOAL), LENGTH)
@@ -572,7 +585,7 @@ def test_compute_path_service(service_planner: Planner) -> None:
 
 
 def test_long_path_is_sampled_coarser(service_planner: Planner, monkeypatch) -> None:
-    monkeypatch.setattr(node_module, "MAX_PATH_POSES", 40)
+    monkeypatch.setattr(planning_module, "MAX_PATH_POSES", 40)
     resp = compute(service_planner, _request(pose_msg(*START), pose_msg(*GOAL), LENGTH))
     assert resp.error_code == R.NONE and 3 <= len(resp.path.poses) <= 40
     step = LENGTH / (40 - 4)
@@ -631,7 +644,9 @@ def test_get_reachable_lengths_refusals(service_planner: Planner, request_kwargs
         ("minimum_turning_radius", math.nan),
         ("minimum_turning_radius", math.inf),
         ("minimum_turning_radius", "abc"),
-        ("minimum_turning_radius", 2),
+        ("minimum_turning_radius", 0),  # an integer is accepted as a double, but still range-checked
+        ("minimum_turning_radius", -3),
+        ("minimum_turning_radius", 10**7),
         ("path_resolution", 0.0),
         ("path_resolution", -0.1),
         ("speed", 0.0),
@@ -676,6 +691,36 @@ def test_parameter_descriptors_and_valid_change(ros: RosEnv) -> None:
         )
         assert all(r.successful for r in ok)
         assert node.config.path_resolution == 0.1 and node.config.global_frame == "odom"
+    finally:
+        p.close()
+
+
+def test_integer_for_double_parameter_is_accepted_through_the_parameter_service(ros: RosEnv) -> None:
+    """`ros2 param set /ccc_planner minimum_turning_radius 2`: an INTEGER value for a double parameter is
+    stored as the same DOUBLE and planned with; an integer out of range is refused (issue 14, item 11)."""
+    p = Planner(ros, {"speed": 3})  # an integer at start-up too
+    try:
+        assert p.node.get_parameter("speed").type_ == Parameter.Type.DOUBLE and p.node.config.speed == 3.0
+
+        def set_int(name: str, value: int) -> object:
+            param = RclParameter(name=name, value=ParameterValue(type=ParameterType.PARAMETER_INTEGER,
+                                                                 integer_value=value))
+            (result,) = ros.call(SetParameters, f"{p.fqn}/set_parameters", SetParameters.Request(parameters=[param]))\
+                .results
+            return result
+
+        result = set_int("minimum_turning_radius", 2)
+        assert result.successful, result.reason
+        assert p.node.get_parameter("minimum_turning_radius").type_ == Parameter.Type.DOUBLE
+        assert p.node.config.r_min == 2.0
+        for bad in (0, -1, 10**7):
+            result = set_int("minimum_turning_radius", bad)
+            assert not result.successful and result.reason, bad
+        assert p.node.config.r_min == 2.0
+        length = reachable_length(r_min=2.0)
+        p.send(pose_msg(*START), pose_msg(*GOAL), length)
+        path, markers, traj = p.wait_plan(length)
+        check_plan(path, markers, traj, START, GOAL, length, r_min=2.0)
     finally:
         p.close()
 
@@ -726,6 +771,41 @@ def test_arrival_time(ros: RosEnv) -> None:
         p.status(lambda s: "desired_arrival_time" in s.message)
     finally:
         p.close()
+
+
+@pytest.mark.parametrize("arrival", [1e10, 1e300])
+def test_huge_arrival_time_is_invalid_input(ros: RosEnv, arrival: float) -> None:
+    """Issue 14, item 3: an arrival time whose stamp cannot be a builtin_interfaces/Time (1e10 s) or whose length
+    is beyond the core's range (1e300 s) is refused as desired_arrival_time, not an unexpected error; the
+    refused value is in the WARN status; the next good request plans."""
+    p = Planner(ros)
+    try:
+        p.send(pose_msg(*START), pose_msg(*GOAL))
+        p.pub("desired_arrival_time", Float64(data=arrival))
+        st = p.status(lambda s: s.level == DiagnosticStatus.WARN)
+        v = values(st)
+        assert "desired_arrival_time" in v["last_error"] and "unexpected" not in v["last_error"], v["last_error"]
+        assert float(v["desired_arrival_time"]) == arrival and float(v["desired_length"]) == arrival
+        target = planning_module.Target("time", arrival)
+        with pytest.raises(InvalidInputError, match="desired_arrival_time"):
+            result = planning_module.plan_request(pose_msg(*START), pose_msg(*GOAL), target, p.node.config, "paper")
+            planning_module.path_message(result, Header(frame_id="map", stamp=p.node.get_clock().now().to_msg()),
+                                         p.node.config)
+        p.pub("desired_arrival_time", Float64(data=LENGTH))
+        check_plan(*p.wait_plan(LENGTH), START, GOAL, LENGTH)
+    finally:
+        p.close()
+
+
+@pytest.mark.parametrize("length", [-1.0, math.nan, 0.5])
+def test_refused_length_is_in_the_warn_status(planner: Planner, length: float) -> None:
+    """Issue 14, item 13: the WARN status after a refused length names it in desired_length (-1, NaN, or an
+    unreachable 0.5 m), next to last_error and, for an unreachable one, the reachable set."""
+    planner.send(pose_msg(*START), pose_msg(*GOAL), length)
+    v = values(planner.status(lambda s: s.level == DiagnosticStatus.WARN))
+    assert v["desired_length"] == repr(length) and v["last_error"]
+    if length == 0.5:
+        assert v["reachable"] == format_intervals(reachable_lengths(START, GOAL, 1.0).intervals)
 
 
 def _publish_clock(p: Planner, t_ns: int) -> None:

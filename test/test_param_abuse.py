@@ -80,7 +80,8 @@ def _good_pv(name: str) -> ParameterValue:
 
 D, INT, S, B = T.PARAMETER_DOUBLE, T.PARAMETER_INTEGER, T.PARAMETER_STRING, T.PARAMETER_BOOL
 _DOUBLE_ABUSE = [pv(D, v) for v in (0.0, -0.0, -1.0, math.nan, math.inf, -math.inf, 5e-324, 1e300)] + [
-    pv(INT, 2), pv(INT, 0), pv(INT, -3), pv(S, "2.0"), pv(S, ""), pv(B, True), pv(T.PARAMETER_DOUBLE_ARRAY, [1.0]),
+    # an integer is accepted as a double (issue 14, item 11), so only out-of-range integers are abuse
+    pv(INT, 0), pv(INT, -3), pv(INT, 10**7), pv(S, "2.0"), pv(S, ""), pv(B, True), pv(T.PARAMETER_DOUBLE_ARRAY, [1.0]),
     pv(T.PARAMETER_BYTE_ARRAY, [b"\x01"]), pv(T.PARAMETER_NOT_SET)]
 ABUSE: list[tuple[str, ParameterValue]] = (
     [("minimum_turning_radius", v) for v in _DOUBLE_ABUSE + [pv(D, 1e7), pv(D, 1e-7)]]

@@ -69,10 +69,17 @@ def test_bad_quaternions_are_refused(q: Quaternion, reason: str) -> None:
         convert.yaw_from_quaternion(q, "start.pose.orientation")
 
 
-@pytest.mark.parametrize(("frame", "reason"), [("", "empty"), ("/map", "leading slash")])
+@pytest.mark.parametrize(
+    ("frame", "reason"), [("", "empty"), ("/map", "leading slash"), ("m" * 4097, "4097 characters; at most 4096")]
+)
 def test_bad_frames(frame: str, reason: str) -> None:
     with pytest.raises(InvalidInputError, match=reason):
         convert.validate_frame_id(frame, "start.header.frame_id")
+
+
+def test_longest_frame_id_is_accepted() -> None:
+    frame = "m" * convert.MAX_FRAME_ID_LENGTH
+    assert convert.resolve_frame(frame, frame) == frame
 
 
 def test_resolve_frame() -> None:
@@ -206,3 +213,73 @@ def test_path_cdr_refuses_stamps_beyond_builtin_time() -> None:
     samples = SimpleNamespace(x=np.zeros(2), y=np.zeros(2), theta=np.zeros(2))
     with pytest.raises(InvalidInputError, match="pose stamps"):
         convert.path_cdr(samples, Header(frame_id="map"), np.array([0, 2**31 * 10**9]))
+
+
+# --------------------------------------------------------------------------- interfaces and params files
+
+
+def _interface_text(relative: str) -> str:
+    from ament_index_python.packages import get_package_share_directory
+
+    with open(os.path.join(get_package_share_directory("ccc_planner_msgs"), relative), encoding="utf-8") as f:
+        return f.read()
+
+
+def test_interface_comments_agree_with_the_node() -> None:
+    """Issue 14, item 12: the installed .msg/.srv comments say what the node does."""
+    from ccc_planner import OBJECTIVES
+
+    compute = _interface_text("srv/ComputePath.srv")
+    assert "min_turn" not in compute and all(f'"{o}"' in compute for o in OBJECTIVES)
+    reach = _interface_text("srv/GetReachableLengths.srv")
+    assert "<= 0" not in reach and "exactly 0" in reach
+    traj = _interface_text("msg/CCCTrajectory.msg")
+    assert "unsigned" not in traj and "r2 = +inf" in traj and "[rad]" in traj and "ratio" not in traj
+    others = [_interface_text(f"msg/{name}.msg") for name in ("CCCSegment", "LengthInterval")]
+    for text in (compute, reach, traj, *others):
+        assert "[1]" not in text
+
+
+@pytest.mark.parametrize(
+    ("key", "fqn", "matches"),
+    [
+        ("/**", "/ccc_planner", True),
+        ("/**", "/a/b/ccc_planner", True),
+        ("ccc_planner", "/ccc_planner", True),
+        ("/ccc_planner", "/ccc_planner", True),
+        ("/robot1/ccc_planner", "/robot1/ccc_planner", True),
+        ("/*/ccc_planner", "/robot1/ccc_planner", True),
+        ("/**/ccc_planner", "/a/b/ccc_planner", True),
+        ("ccc_planner_node", "/ccc_planner", False),
+        ("ccc_planner", "/robot1/ccc_planner", False),
+        ("/*/ccc_planner", "/ccc_planner", False),
+    ],
+)
+def test_params_file_keys_are_matched_like_rcl(tmp_path, key: str, fqn: str, matches: bool) -> None:
+    """Issue 14, item 10: a params-file key that reaches no node is reported with the node's real name."""
+    from ccc_planner.ros.parameters import params_file_paths, params_file_problems
+
+    params = tmp_path / "p.yaml"
+    params.write_text(f"{key}:\n  ros__parameters:\n    speed: 2.0\n")
+    problems = params_file_problems(str(params), fqn)
+    assert (problems == []) == matches, problems
+    if not matches:
+        assert repr(fqn) in problems[0] and repr(key) in problems[0]
+    argv = ["ccc_planner_node", "--ros-args", "-p", "a:=1", "--params-file", str(params), "--", "--params-file", "x"]
+    assert params_file_paths(argv) == [str(params)]
+
+
+def test_unexpected_errors_log_the_traceback_once_per_place() -> None:
+    """An unexpected exception is logged with its traceback the first time, with one counted line after."""
+    from ccc_planner.ros.runtime import UnexpectedErrors
+
+    lines: list[str] = []
+    errors = UnexpectedErrors(SimpleNamespace(error=lines.append))
+    for where in ("clock", "clock", "clock", "other"):
+        try:
+            raise ValueError("seconds must not be negative") if where == "clock" else KeyError(where)
+        except (ValueError, KeyError) as exc:
+            errors.report(where, exc)
+    assert "Traceback" in lines[0] and "ValueError: seconds must not be negative" in lines[0]
+    assert "Traceback" not in lines[1] and "2 times" in lines[1] and "3 times" in lines[2]
+    assert "Traceback" in lines[3] and "KeyError" in lines[3]

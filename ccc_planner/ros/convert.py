@@ -13,8 +13,9 @@ Orientation rules (the planner is planar):
   ``PLANAR_TILT_TOLERANCE`` radians (roll/pitch) is refused;
 * the heading is the yaw of the body x axis.
 
-Frame rules: a frame id must be non-empty and must not start with ``/`` (ROS 2 frame ids have no
-leading slash); start and goal must be in the same frame, and in ``global_frame`` when that is set.
+Frame rules: a frame id must be non-empty, must not start with ``/`` (ROS 2 frame ids have no
+leading slash) and may have at most ``MAX_FRAME_ID_LENGTH`` characters (each Path pose repeats it);
+start and goal must be in the same frame, and in ``global_frame`` when that is set.
 There is no tf2 here, so nothing is transformed.
 """
 
@@ -46,6 +47,9 @@ if TYPE_CHECKING:
 QUATERNION_NORM2_TOLERANCE = 1e-2
 #: Largest accepted tilt (radians) of the pose's z axis from the world z axis (roll/pitch).
 PLANAR_TILT_TOLERANCE = 1e-2
+#: Longest accepted frame id (characters): every Path pose repeats it, so a 1 MB frame id with a
+#: 50 000-pose Path would need 50 GB.
+MAX_FRAME_ID_LENGTH = 4096
 #: Points on one drawn circle marker (the first is repeated at the end to close it).
 CIRCLE_MARKER_POINTS = 73
 #: Marker sizes relative to the minimum turning radius (metres per metre of r_min).
@@ -133,13 +137,17 @@ def quaternion_from_yaw(theta: float) -> Quaternion:
 
 
 def validate_frame_id(frame_id: str, name: str) -> str:
-    """Return ``frame_id`` if it is usable: non-empty, no leading ``/``.
+    """Return ``frame_id`` if it is usable: non-empty, no leading ``/``, at most ``MAX_FRAME_ID_LENGTH`` characters.
 
     Raises:
-        InvalidInputError: empty frame id or one starting with ``/``.
+        InvalidInputError: empty frame id, one starting with ``/``, or a longer one.
     """
     if not frame_id:
         raise InvalidInputError(name, frame_id, "frame_id is empty")
+    if len(frame_id) > MAX_FRAME_ID_LENGTH:
+        raise InvalidInputError(
+            name, frame_id, f"frame_id has {len(frame_id)} characters; at most {MAX_FRAME_ID_LENGTH} are accepted"
+        )
     if frame_id.startswith("/"):
         raise InvalidInputError(
             name, frame_id, "frame_id must not start with '/' (ROS 2 frame ids have no leading slash)"

@@ -12,11 +12,14 @@ float64 length
 float64 desired_length
 # Minimum turning radius bound [m].
 float64 r_min
-# Radii of the first, second and third arc [m] (unsigned; 0 for a straight segment).
+# Signed radii of the first, second and third circle of the CCC family member [m]: > 0 turns left
+# (counter-clockwise), < 0 turns right (clockwise); r2 = +inf when the middle piece is a straight
+# line (k = +-pi/2). All NaN in the "no plan" message published after a failure (word "", no segments).
 float64 r1
 float64 r2
 float64 r3
-# Dimensionless radius ratio / shape parameter of the CCC family [1].
+# Hyperbola parameter of the middle circle's centre [rad], in [-pi/2, 3*pi/2) (the paper's k);
+# NaN where the family is degenerate and in the "no plan" message.
 float64 k
 # The segments, in travel order.
 CCCSegment[] segments

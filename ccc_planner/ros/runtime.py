@@ -1,0 +1,121 @@
+"""How the ``ccc_planner`` node runs: its executor, QoS of its services, and logging of unexpected errors.
+
+* :class:`GuardedExecutor` runs the topic callbacks like a SingleThreadedExecutor and the service requests on
+  worker threads; it survives an exception raised by any callback (also rclpy's own: a ``/clock`` message
+  with ``sec = -1`` raises ValueError inside rclpy's time source): it is logged, the message is dropped and
+  spinning continues.
+* :data:`SERVICE_QOS` holds a burst of requests (keep last ``SERVICE_QUEUE_DEPTH``) instead of rclpy's 10.
+* :class:`UnexpectedErrors` logs an unexpected exception with its traceback the first time it is raised
+  from a place, and with one line (and a count) after that.
+"""
+
+from __future__ import annotations
+
+import threading
+import traceback
+from concurrent.futures import ThreadPoolExecutor
+from typing import Any
+
+from rclpy.executors import ConditionReachedException, ShutdownException, SingleThreadedExecutor, TimeoutException
+from rclpy.impl.rcutils_logger import RcutilsLogger
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.service import Service
+from rclpy.task import Task
+
+#: Requests a service queues before the middleware drops the oldest (rclpy's default is 10).
+SERVICE_QUEUE_DEPTH = 1000
+SERVICE_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=SERVICE_QUEUE_DEPTH,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+#: Worker threads of the service requests (the topic, timer and parameter callbacks run in the spinning thread).
+SERVICE_THREADS = 3
+#: Seconds the spinning thread waits for a busy worker when every one of them is taken.
+WORKER_POLL = 0.005
+
+
+class UnexpectedErrors:
+    """Logs unexpected exceptions: the traceback once per raising place, a one-line count afterwards."""
+
+    def __init__(self, logger: RcutilsLogger) -> None:
+        self._logger = logger
+        self._seen: dict[tuple[str, str, int], int] = {}
+        self._lock = threading.Lock()  # service requests report from worker threads
+
+    def report(self, where: str, exc: BaseException) -> None:
+        """Log ``exc``, raised in ``where`` (a callback or service name)."""
+        frames = traceback.extract_tb(exc.__traceback__)
+        origin = (type(exc).__name__, frames[-1].filename, frames[-1].lineno) if frames else (type(exc).__name__, "", 0)
+        with self._lock:
+            count = self._seen.get(origin, 0) + 1
+            self._seen[origin] = count
+        if count == 1:
+            text = "".join(traceback.format_exception(exc))
+            self._logger.error(f"unexpected error in {where} (the node keeps running):\n{text}")
+        else:
+            self._logger.error(
+                f"unexpected error in {where} again ({count} times; traceback above): {type(exc).__name__}: {exc}"
+            )
+
+
+class GuardedExecutor(SingleThreadedExecutor):
+    """The node's executor: every callback runs in the spinning thread, as in a SingleThreadedExecutor,
+    except service requests, which run on ``service_threads`` worker threads (also their response is
+    serialized there), so a slow request holds up neither the topics nor the other requests.
+
+    An exception escaping a callback (also rclpy's own, e.g. a ``/clock`` with ``sec = -1``) is logged
+    and spinning continues. While the context shuts down (SIGINT/SIGTERM), errors of callbacks cut short
+    by the shutdown (e.g. "publisher's context is invalid") are expected and dropped silently.
+    """
+
+    def __init__(self, errors: UnexpectedErrors, service_threads: int = SERVICE_THREADS, **kwargs: Any) -> None:
+        """``kwargs`` go to SingleThreadedExecutor (e.g. ``context``)."""
+        super().__init__(**kwargs)
+        self._errors = errors
+        self._service_pool = ThreadPoolExecutor(service_threads, thread_name_prefix="ccc_service")
+        self._submitted: set[Task] = set()
+        self._submitted_lock = threading.Lock()
+        self._worker_done = threading.Event()
+
+    def spin_once(self, timeout_sec: float | None = None) -> None:
+        """Wait for one ready callback and run it (service requests: hand it to a worker thread)."""
+        try:
+            handler, entity, _ = self.wait_for_ready_callbacks(timeout_sec=timeout_sec)
+        except (TimeoutException, ShutdownException, ConditionReachedException):
+            return
+        if not isinstance(entity, Service):
+            self._run(handler)
+            return
+        with self._submitted_lock:
+            queued = handler in self._submitted
+            self._submitted.add(handler)
+        if queued:  # rclpy offers a queued, not yet running request again: wait for a worker instead of spinning
+            self._worker_done.wait(WORKER_POLL)
+            self._worker_done.clear()
+            return
+        self._service_pool.submit(self._run_service, handler)
+
+    def _run_service(self, handler: Task) -> None:
+        try:
+            self._run(handler)
+        finally:
+            with self._submitted_lock:
+                self._submitted.discard(handler)
+            self._worker_done.set()
+
+    def _run(self, handler: Task) -> None:
+        try:
+            handler()
+            if handler.exception() is not None:
+                raise handler.exception()
+        except Exception as exc:  # noqa: BLE001 - any callback's error: logged with its traceback, never fatal
+            if self.context.ok():
+                self._errors.report("a callback", exc)
+
+    def shutdown(self, timeout_sec: float | None = None) -> bool:
+        """Stop spinning and wait (up to ``timeout_sec``) for the running service requests."""
+        done = super().shutdown(timeout_sec)
+        self._service_pool.shutdown(wait=True, cancel_futures=True)
+        return done
