@@ -68,6 +68,9 @@ class GuardedExecutor(SingleThreadedExecutor):
     An exception escaping a callback (also rclpy's own, e.g. a ``/clock`` with ``sec = -1``) is logged
     and spinning continues. While the context shuts down (SIGINT/SIGTERM), errors of callbacks cut short
     by the shutdown (e.g. "publisher's context is invalid") are expected and dropped silently.
+
+    Why not rclpy's MultiThreadedExecutor: it moves the topic callbacks onto the pool too, and the node's
+    topic-to-path latency and throughput measured worse with it (the node benchmark of ``make bench``).
     """
 
     def __init__(self, errors: UnexpectedErrors, service_threads: int = SERVICE_THREADS, **kwargs: Any) -> None:
