@@ -38,11 +38,12 @@ MSG_SOURCES := $(wildcard ccc_planner_msgs/msg/*.msg ccc_planner_msgs/srv/*.srv)
 PKG_SOURCES := package.xml setup.py setup.cfg resource/ccc_planner \
 	$(wildcard launch/*.launch.py config/*.yaml)
 
-.PHONY: help setup build run test lint fuzz demo bench clean distclean
+.PHONY: help setup build run feed test lint fuzz demo bench clean distclean
 
 help:
 	@echo "make setup   venv + colcon build (idempotent)"
 	@echo "make run     run ccc_planner_node with config/ccc_planner.yaml"
+	@echo "make feed    (second shell, while make run runs) send it the paper's Example 1, print the Path"
 	@echo "make test    ruff + pytest (ROS_DOMAIN_ID=$(ROS_DOMAIN_ID), override with ROS_DOMAIN_ID=N)"
 	@echo "make lint | demo | bench | fuzz | clean"
 
@@ -70,6 +71,11 @@ build:
 
 run: setup
 	$(ENV) ccc_planner_node --ros-args --params-file config/ccc_planner.yaml
+
+# ccc-feed: FEED_ARGS="--length 7 --json" etc. (ccc-feed --help); same ROS_DOMAIN_ID as `make run`
+FEED_ARGS ?=
+feed: setup
+	$(ENV) ccc-feed $(FEED_ARGS)
 
 lint: setup
 	$(ENV) ruff check .

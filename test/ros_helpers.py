@@ -12,6 +12,8 @@ import contextlib
 import itertools
 import math
 import os
+import signal
+import subprocess
 import threading
 import time
 import traceback
@@ -22,6 +24,7 @@ from typing import Any
 os.environ.setdefault("ROS_PYTHON_CHECK_FIELDS", "1")
 
 import rclpy  # noqa: E402
+from ament_index_python.packages import get_package_prefix  # noqa: E402
 from geometry_msgs.msg import PoseStamped  # noqa: E402
 from rclpy.context import Context  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
@@ -231,6 +234,51 @@ class RosEnv:
             return future.result()
         finally:
             self.run_in_executor(lambda: self.probe.destroy_client(client))
+
+
+def installed_executable(name: str, package: str = "ccc_planner") -> str:
+    """``<prefix>/lib/<package>/<name>``, the prefix found through the ament index as ``ros2 run`` does."""
+    exe = os.path.join(get_package_prefix(package), "lib", package, name)
+    assert os.access(exe, os.X_OK), f"{exe} is not an executable: build the package (make setup / colcon build)"
+    return exe
+
+
+class NodeProcess:
+    """The installed ``ccc_planner_node`` in a subprocess, in a namespace of its own, output to ``log``.
+
+    Use as a context manager: leaving it stops the process with SIGINT (killed after ``stop_timeout`` s).
+    """
+
+    def __init__(self, domain_id: int, log: str | os.PathLike, *ros_args: str, stop_timeout: float = 15.0) -> None:
+        self.ns = unique_namespace("proc")
+        self.log = log
+        self.stop_timeout = stop_timeout
+        env = dict(os.environ, ROS_PYTHON_CHECK_FIELDS="1", ROS_DOMAIN_ID=str(domain_id), PYTHONUNBUFFERED="1")
+        cmd = [installed_executable("ccc_planner_node"), "--ros-args", "-r", f"__ns:={self.ns}", *ros_args]
+        with open(log, "wb") as out:
+            self.proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, env=env)
+
+    def text(self) -> str:
+        """What the process printed so far."""
+        with open(self.log, errors="replace") as f:
+            return f.read()
+
+    def stop(self) -> int:
+        """SIGINT, then the exit status (AssertionError, after a kill, if it does not stop in time)."""
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+        try:
+            return self.proc.wait(timeout=self.stop_timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+            raise AssertionError(f"node did not stop within {self.stop_timeout} s of SIGINT:\n{self.text()}") from None
+
+    def __enter__(self) -> NodeProcess:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
 
 
 # --------------------------------------------------------------------------- messages and checks

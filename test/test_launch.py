@@ -29,6 +29,8 @@ pytestmark = pytest.mark.ros
 ROOT = FsPath(__file__).resolve().parent.parent
 LAUNCH_FILE = ROOT / "launch" / "ccc_planner.launch.py"
 PARAMS_FILE = ROOT / "config" / "ccc_planner.yaml"
+#: The launch file's topic arguments and the node topic each remaps (README: "In a Nav2 system").
+TOPIC_ARGUMENTS = {"goal_topic": "goal_pose", "initialpose_topic": "initialpose", "path_topic": "path"}
 
 
 @pytest.fixture(scope="module")
@@ -184,17 +186,46 @@ def test_launch_file_runs_against_a_fake_launch(monkeypatch: pytest.MonkeyPatch,
     desc = module.generate_launch_description()
     assert type(desc).__name__ == "LaunchDescription"
     (entities,) = desc.args
-    declares = [e for e in entities if type(e).__name__ == "DeclareLaunchArgument"]
+    declares = {e.args[0]: e.kwargs for e in entities if type(e).__name__ == "DeclareLaunchArgument"}
     nodes = [e for e in entities if type(e).__name__ == "Node"]
-    assert len(declares) == 1 and len(nodes) == 1 and len(entities) == 2
-    (arg,) = declares
-    assert arg.args == ("params_file",)
-    default = FsPath(arg.kwargs["default_value"])
+    assert len(nodes) == 1 and len(entities) == len(declares) + 1
+    assert set(declares) == {"params_file", "namespace", *TOPIC_ARGUMENTS}
+    default = FsPath(declares["params_file"]["default_value"])
     assert default == FsPath(get_package_share_directory("ccc_planner")) / "config" / "ccc_planner.yaml"
     assert default.is_file() and default.read_text() == PARAMS_FILE.read_text()
+    assert declares["namespace"]["default_value"] == ""
     node = nodes[0].kwargs
     assert (node["package"], node["executable"], node["name"]) == ("ccc_planner", "ccc_planner_node", NODE_NAME)
     exe = FsPath(get_package_prefix("ccc_planner")) / "lib" / node["package"] / node["executable"]
     assert exe.is_file() and os.access(exe, os.X_OK), f"ros2 launch would not find {exe}"
     (params,) = node["parameters"]
     assert type(params).__name__ == "LaunchConfiguration" and params.args == ("params_file",)
+    assert type(node["namespace"]).__name__ == "LaunchConfiguration" and node["namespace"].args == ("namespace",)
+    # each topic argument remaps the node's topic of the same default name, and defaults to no change
+    remaps = {topic: sub.args for topic, sub in node["remappings"]}
+    assert remaps == {topic: (arg,) for arg, topic in TOPIC_ARGUMENTS.items()}
+    for arg, topic in TOPIC_ARGUMENTS.items():
+        assert declares[arg]["default_value"] == topic and declares[arg]["description"], arg
+
+
+def _topics_of(node: CCCPlannerNode) -> set[str]:
+    return {e.topic_name for e in (*node.subscriptions, *node.publishers)}
+
+
+def test_launch_topic_arguments_remap_topics_the_node_has(ros: RosEnv) -> None:
+    """The topics the launch file offers to remap are the node's own; remapped (as ``ros2 launch`` passes
+    them, ``-r from:=to``) they move, in the node's namespace, and nothing else does (README: Nav2)."""
+    ns = unique_namespace()
+    plain = CCCPlannerNode(context=ros.context, namespace=ns)
+    remap_args = [a for topic in TOPIC_ARGUMENTS.values() for a in ("-r", f"{topic}:=ccc_{topic}")]
+    remapped = CCCPlannerNode(context=ros.context, namespace=ns + "r", cli_args=["--ros-args", *remap_args])
+    try:
+        before, after = _topics_of(plain), _topics_of(remapped)
+        for topic in TOPIC_ARGUMENTS.values():
+            assert f"{ns}/{topic}" in before, f"the node has no topic {topic!r} to remap"
+            assert f"{ns}r/ccc_{topic}" in after and f"{ns}r/{topic}" not in after
+        unchanged = {t for t in before if t.rsplit("/", 1)[-1] not in TOPIC_ARGUMENTS.values()}
+        assert {t.replace(ns, ns + "r", 1) for t in unchanged} <= after
+    finally:
+        plain.destroy_node()
+        remapped.destroy_node()

@@ -3,11 +3,15 @@
 Checks package.xml dependencies, setup.cfg script dirs (where `ros2 run` looks), the
 ament index markers, and that the built ccc_planner_msgs carry the fields and constants
 the node relies on; finally a CCCTrajectory round-trips between two nodes on loopback.
+The install is found through the ament index (AMENT_PREFIX_PATH), so the same tests pass in the
+checkout (`make test`, install/ of the checkout) and as `colcon test` in a workspace (<ws>/install).
 """
 
 from __future__ import annotations
 
+import ast
 import configparser
+import importlib
 import math
 import os
 import time
@@ -16,8 +20,23 @@ from pathlib import Path
 
 import pytest
 
+# as in every ROS test module: before any message module is imported (a workspace's `colcon test` may not set it)
+os.environ.setdefault("ROS_PYTHON_CHECK_FIELDS", "1")
+
 ROOT = Path(__file__).resolve().parents[1]
-INSTALL = ROOT / "install"
+
+
+def installed_prefix(package: str) -> Path:
+    """The install prefix of ``package`` as ``ros2 run`` finds it: through the ament index on
+    AMENT_PREFIX_PATH (``<checkout>/install/<pkg>`` under scripts/env.sh, ``<ws>/install/<pkg>`` after
+    ``source install/setup.bash`` in a colcon workspace), never a path relative to this checkout."""
+    from ament_index_python.packages import PackageNotFoundError, get_package_prefix
+
+    try:
+        return Path(get_package_prefix(package))
+    except PackageNotFoundError:
+        pytest.fail(f"{package} is not on AMENT_PREFIX_PATH={os.environ.get('AMENT_PREFIX_PATH', '')!r}: "
+                    "build it and source scripts/env.sh (or the workspace's install/setup.bash)")
 
 
 def _deps(package_xml: Path, tag: str) -> set[str]:
@@ -33,7 +52,9 @@ def test_root_package_xml_is_format3_ament_python_with_runtime_deps():
     for dep in ("rclpy", "geometry_msgs", "nav_msgs", "std_msgs", "visualization_msgs", "diagnostic_msgs",
                 "ccc_planner_msgs"):
         assert dep in exec_deps, dep
-    assert "python3-pytest" in _deps(ROOT / "package.xml", "test_depend")
+    # what the tests import that rosdep can install (rosbags and ompl are not in rosdep: README)
+    assert {"python3-pytest", "python3-pytest-timeout", "python3-hypothesis", "python3-yaml", "python3-ruamel.yaml",
+            "python3-matplotlib"} <= _deps(ROOT / "package.xml", "test_depend")
 
 
 def test_msgs_package_xml_is_an_interface_package():
@@ -62,26 +83,59 @@ def test_setup_py_does_not_import_third_party_modules():
     text = (ROOT / "setup.py").read_text()
     imports = [ln for ln in text.splitlines() if ln.startswith(("import ", "from "))]
     assert all(ln.split()[1].split(".")[0] in {"glob", "os", "setuptools"} for ln in imports), imports
-    for script in ("ccc_planner_node = ccc_planner.ros.node:main", "ccc-plan = ccc_planner.cli:main",
-                   "ccc-bag = ccc_planner.ros.bag:main"):
-        assert script in text
 
 
-def test_colcon_install_has_executables_and_ament_index_markers():
-    assert os.access(INSTALL / "ccc_planner" / "lib" / "ccc_planner" / "ccc_planner_node", os.X_OK)
+def console_scripts() -> dict[str, str]:
+    """setup.py's console_scripts entry points, ``{name: "module:function"}``, read with ``ast``."""
+    tree = ast.parse((ROOT / "setup.py").read_text())
+    (entry_points,) = [k.value for n in ast.walk(tree) if isinstance(n, ast.Call)
+                       for k in n.keywords if k.arg == "entry_points"]
+    specs = ast.literal_eval(entry_points)["console_scripts"]
+    return dict((part.strip() for part in spec.split("=", 1)) for spec in specs)
+
+
+def test_console_scripts_name_functions_that_exist(ros_env):
+    scripts = console_scripts()
+    assert {"ccc_planner_node", "ccc-plan", "ccc-bag", "ccc-feed"} <= set(scripts), scripts
+    for name, target in scripts.items():
+        module, _, function = target.partition(":")
+        assert callable(getattr(importlib.import_module(module), function, None)), f"{name} = {target}"
+
+
+def test_colcon_install_has_executables_and_ament_index_markers(ros_env):
+    node_prefix, msgs_prefix = installed_prefix("ccc_planner"), installed_prefix("ccc_planner_msgs")
     index = "share/ament_index/resource_index/packages"
-    assert (INSTALL / "ccc_planner" / index / "ccc_planner").is_file()
-    assert (INSTALL / "ccc_planner_msgs" / index / "ccc_planner_msgs").is_file()
-    assert (INSTALL / "ccc_planner" / "share" / "ccc_planner" / "package.xml").is_file()
-    assert (INSTALL / "ccc_planner" / "share" / "ccc_planner" / "config" / "ccc_planner.yaml").is_file()
-    assert (INSTALL / "ccc_planner" / "share" / "ccc_planner" / "launch" / "ccc_planner.launch.py").is_file()
+    assert (node_prefix / index / "ccc_planner").is_file()
+    assert (msgs_prefix / index / "ccc_planner_msgs").is_file()
+    for script in console_scripts():
+        exe = node_prefix / "lib" / "ccc_planner" / script
+        assert exe.is_file() and os.access(exe, os.X_OK), f"`ros2 run ccc_planner {script}` would not find {exe}"
+    share = node_prefix / "share" / "ccc_planner"
+    for rel in ("package.xml", "config/ccc_planner.yaml", "launch/ccc_planner.launch.py"):
+        assert (share / rel).is_file(), share / rel
+        # a copy (colcon build) or a symlink (--symlink-install) of this checkout's file, not a stale one
+        assert (share / rel).read_bytes() == (ROOT / rel).read_bytes(), f"{share / rel} differs from {ROOT / rel}"
 
 
 def test_ament_index_resolves_both_packages(ros_env):
-    from ament_index_python.packages import get_package_prefix, get_package_share_directory
+    from ament_index_python.packages import get_package_share_directory
 
-    assert Path(get_package_prefix("ccc_planner")).resolve() == (INSTALL / "ccc_planner").resolve()
-    assert Path(get_package_share_directory("ccc_planner_msgs")).is_dir()
+    prefixes = [Path(p).resolve() for p in os.environ["AMENT_PREFIX_PATH"].split(os.pathsep) if p]
+    for package in ("ccc_planner", "ccc_planner_msgs"):
+        prefix = installed_prefix(package).resolve()
+        assert prefix in prefixes, f"{package} found at {prefix}, not on AMENT_PREFIX_PATH"
+        assert prefix != ROOT and prefix.name == package, f"{package}: {prefix} is not a colcon install prefix"
+        assert Path(get_package_share_directory(package)).resolve() == prefix / "share" / package
+    # the overlay's messages are the ones built from this checkout's interface files
+    msgs_share = Path(get_package_share_directory("ccc_planner_msgs"))
+    for interface in sorted((ROOT / "ccc_planner_msgs").glob("msg/*.msg")) + sorted(
+        (ROOT / "ccc_planner_msgs").glob("srv/*.srv")
+    ):
+        rel = interface.relative_to(ROOT / "ccc_planner_msgs")
+        installed = msgs_share / rel
+        assert installed.is_file() and installed.read_text() == interface.read_text(), (
+            f"{installed} is missing or differs from {interface}: rebuild (make build / colcon build)"
+        )
 
 
 def _fields(msg_type) -> dict[str, str]:
@@ -174,24 +228,28 @@ def test_trajectory_round_trips_between_two_nodes(ros_env):
 
 def test_ros_run_time_files_stay_inside_the_checkout(ros_env, tmp_path):
     """Under scripts/env.sh (what `make test`, `make run` and `make demo` source) rcl logs into log/ros and
-    ROS_HOME is inside the repo: nothing lands in ~/.ros. Checked in a child process that logs for real."""
+    ROS_HOME is inside the repo: nothing lands in ~/.ros. Checked in a child shell that sources env.sh itself
+    (from an environment without ROS_LOG_DIR / ROS_HOME, so the suite also runs as `colcon test` in a
+    workspace, where nobody sourced env.sh) and then logs for real from this interpreter."""
     import subprocess
     import sys
 
-    root = os.environ.get("CCC_PLANNER_ROOT")
-    assert root, "scripts/env.sh was not sourced (CCC_PLANNER_ROOT unset)"
-    assert Path(root).resolve() == ROOT
-    for var in ("ROS_LOG_DIR", "ROS_HOME"):
-        assert Path(os.environ[var]).resolve().is_relative_to(ROOT), f"{var}={os.environ[var]} is outside {ROOT}"
     code = (
-        "import rclpy, rclpy.logging\n"
+        "import os, rclpy, rclpy.logging\n"
         "rclpy.init()\n"
         "n = rclpy.create_node('log_probe')\n"
         "n.get_logger().info('hello')\n"
-        "print(rclpy.logging.get_logging_directory())\n"
+        "print(os.environ['CCC_PLANNER_ROOT'], os.environ['ROS_HOME'], rclpy.logging.get_logging_directory())\n"
         "n.destroy_node(); rclpy.shutdown()\n"
     )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=True)
-    log_dir = Path(out.stdout.strip().splitlines()[-1]).resolve()
+    env = {k: v for k, v in os.environ.items() if k not in ("ROS_LOG_DIR", "ROS_HOME", "CCC_PLANNER_ROOT")}
+    env["HOME"] = str(tmp_path)  # were anything to land in ~/.ros, it would land here
+    shell = 'source "$1" && exec "$2" -c "$3"'
+    out = subprocess.run(["bash", "-c", shell, "bash", str(ROOT / "scripts" / "env.sh"), sys.executable, code],
+                         capture_output=True, text=True, timeout=60, env=env)
+    assert out.returncode == 0, out.stderr
+    root, ros_home, log_dir = (Path(p).resolve() for p in out.stdout.strip().splitlines()[-1].split())
+    assert root == ROOT
+    assert ros_home.is_relative_to(ROOT), f"ROS_HOME={ros_home} is outside {ROOT}"
     assert log_dir.is_relative_to(ROOT) and log_dir.is_dir(), log_dir
-    assert not log_dir.is_relative_to(Path.home() / ".ros")
+    assert not (tmp_path / ".ros").exists(), "something was written to ~/.ros"
