@@ -18,6 +18,7 @@ from datetime import datetime
 from pathlib import Path
 
 import pytest
+from ros_helpers import installed_executable
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
@@ -554,8 +555,7 @@ def test_record_for_a_duration_writes_an_empty_bag(
 
 def test_console_script_reports_one_line(tmp_path: Path) -> None:
     """The installed ``ccc-bag`` (entry point ccc_planner.bag.cli:main): status 1, one stderr line, no traceback."""
-    exe = shutil.which("ccc-bag")
-    assert exe, "ccc-bag not installed: run make setup"
+    exe = installed_executable("ccc-bag")
     done = subprocess.run([exe, "info", str(tmp_path / "missing")], capture_output=True, text=True, timeout=60)
     assert done.returncode == 1
     one_error_line(done.stderr, "no such bag")
@@ -563,8 +563,7 @@ def test_console_script_reports_one_line(tmp_path: Path) -> None:
 
 def test_info_into_a_closed_pipe_exits_141_quietly() -> None:
     """``ccc-bag info BAG | head -0``: the reader is gone before the first write; status 141, no traceback."""
-    exe = shutil.which("ccc-bag")
-    assert exe, "ccc-bag not installed: run make setup"
+    exe = installed_executable("ccc-bag")
     read_end, write_end = os.pipe()
     os.close(read_end)  # closed before ccc-bag starts, so its first write (or final flush) meets EPIPE
     try:
