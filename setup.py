@@ -17,6 +17,7 @@ setup(
         ("share/" + package_name + "/config", glob("config/*.yaml")),
     ],
     install_requires=["setuptools", "numpy", "scipy"],
+    extras_require={"dask": ["distributed"]},  # plan_batch(client=...), ccc-plan --scheduler (optional)
     zip_safe=True,
     maintainer="ccc_planner maintainers",
     maintainer_email="ccc_planner@example.com",
@@ -25,9 +26,11 @@ setup(
     tests_require=["pytest"],
     entry_points={
         "console_scripts": [
-            "ccc_planner_node = ccc_planner.ros.node:main",
+            "ccc_planner_node = ccc_planner.ros.executables:planner_node",
             "ccc-plan = ccc_planner.cli:main",
-            "ccc-bag = ccc_planner.ros.bag:main",
+            "ccc-feed = ccc_planner.ros.feed:main",
+            "ccc-bag = ccc_planner.bag.cli:main",
+            "ccc_vehicle_sim = ccc_planner.ros.executables:vehicle_sim",
         ],
     },
 )

@@ -233,6 +233,19 @@ def test_sigterm_under_load_exits_quietly(ros: RosEnv, tmp_path: FsPath, run: in
         ros.run_in_executor(lambda pub=pub: ros.probe.destroy_publisher(pub))
 
 
+@pytest.mark.parametrize("delay", [0.2, 0.35, 0.6, 1.0])
+def test_signal_while_starting_exits_quietly(ros: RosEnv, tmp_path: FsPath, delay: float) -> None:
+    """Item 7: SIGINT (or SIGTERM) while the executable still imports numpy, scipy and rclpy, or while
+    rclpy starts: rc 0, no traceback (before: a KeyboardInterrupt traceback and rc -2 up to ~0.6 s)."""
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        node = Proc(ros, tmp_path / f"node_{sig}.log")
+        time.sleep(delay)
+        status = node.stop(sig)
+        log = node.text()
+        assert status == 0, f"signal {sig} after {delay} s: rc {status}\n{log}"
+        assert "Traceback" not in log, log
+
+
 def test_duplicate_name_and_params_file_for_another_node_are_reported(ros: RosEnv, tmp_path: FsPath) -> None:
     """Items 8 and 10: a second node of the same name warns; a params file keyed ``ccc_planner_node:`` (the
     executable, not the node) and an unknown parameter name are reported with the node's real name."""

@@ -14,6 +14,8 @@ import configparser
 import importlib
 import math
 import os
+import subprocess
+import sys
 import time
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -253,3 +255,14 @@ def test_ros_run_time_files_stay_inside_the_checkout(ros_env, tmp_path):
     assert ros_home.is_relative_to(ROOT), f"ROS_HOME={ros_home} is outside {ROOT}"
     assert log_dir.is_relative_to(ROOT) and log_dir.is_dir(), log_dir
     assert not (tmp_path / ".ros").exists(), "something was written to ~/.ros"
+
+
+def test_public_names_resolve_lazily() -> None:
+    """``import ccc_planner`` loads no numpy (the console scripts start quickly and can stop quietly while
+    they import, see ccc_planner/ros/executables.py); every name of ``__all__`` resolves to its module's."""
+    code = ("import sys, ccc_planner; assert 'numpy' not in sys.modules, 'numpy imported eagerly'; "
+            "names = [n for n in ccc_planner.__all__ if getattr(ccc_planner, n) is None]; "
+            "assert not names, names; print(len(ccc_planner.__all__))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert int(done.stdout) >= 20
