@@ -732,7 +732,10 @@ def _largest_radius_paths(start: Pose, goal: Pose, length: float, r_min: float) 
     """The path of :func:`_smoothest_path` (one radius rho >= r_min throughout), if any: the last resort where the
     +-r_min families are ill-conditioned, e.g. a goal 2e-9 m from the start with a near-full loop l_m
     (d(o1, o3) ~ 1e-9 m), so that no member of a length just above l_m is found."""
-    path = _smoothest_path(start, goal, length, r_min)
+    radius = largest_radius(start, goal, length, r_min)
+    if radius is None or radius <= r_min:  # the search at r_min itself is what just failed (and would recurse)
+        return []
+    path = _smoothest_path(start, goal, length, r_min, radius)
     return [] if path is None else [path]
 
 
@@ -837,13 +840,15 @@ def largest_radius(start: Pose, goal: Pose, length: float, r_min: float) -> floa
     return max(r_min, x_lo)
 
 
-def _smoothest_path(start: Pose, goal: Pose, length: float, r_min: float) -> Trajectory | None:
+def _smoothest_path(start: Pose, goal: Pose, length: float, r_min: float, radius: float | None = None
+                    ) -> Trajectory | None:
     """The path of ``length`` metres with the largest smallest radius (``None`` where the search fails):
-    for minimum radius :func:`largest_radius`, the Dubins path of that length (the length is at an end of the
-    set) or else the paper-objective path; its ``r_min`` the caller's."""
+    for minimum radius ``radius`` (default :func:`largest_radius`), the Dubins path of that length (the length
+    is at an end of the set) or else the paper-objective path; its ``r_min`` the caller's."""
     if _reachable_lengths(start, goal, r_min)[0].reachability_class == "coincident":
         return None  # one full loop of radius length / 2 pi (or the empty path): the coincident candidates
-    radius = largest_radius(start, goal, length, r_min)
+    if radius is None:
+        radius = largest_radius(start, goal, length, r_min)
     if radius is None:
         return None
     reach, candidates = uncached_reachable_lengths(start, goal, radius)

@@ -286,3 +286,14 @@ def test_random_paths_have_no_near_duplicate_samples() -> None:
         gaps, scale = np.diff(s), scale_of(case.start, case.goal, length, case.r_min)
         assert gaps.min() > 1e-9 * scale, case.call_repr()
         assert s[0] == 0.0 and s[-1] == path.length and gaps.max() <= step + 1e-9 * scale
+
+
+@pytest.mark.parametrize("objective", ["smoothest", "paper"])
+def test_smoothest_last_resort_does_not_recurse(objective: str) -> None:
+    """Headings 1e-9 rad apart, L far above l_m: the search at the largest radius fell back to the
+    largest-radius search at that same radius, without end (RecursionError in plan and plan_fleet)."""
+    start = (8.17141319376998, 1.3227163256394814, -2.5919938515630565)
+    goal = (4.068771834479176, -1.1903703423938305, -2.5919938525630566)
+    length, r_min = 49.71819131002314, 2.4055805276930036
+    path = plan(start, goal, length, r_min=r_min, objective=objective)
+    assert_valid_path(path, start, goal, length, r_min)
