@@ -4,7 +4,10 @@
 Every case comes from ``test/cases.py`` (``build_case(kind, u)``, the same generators the hypothesis tests use)
 and is judged by its oracle ``check_case``: a valid path (``test/validator.py``) exactly when
 ``reachable_lengths(...).contains(L)``, ``UnreachableLengthError`` exactly when not, ``InvalidInputError`` for
-bad input; any other exception or an invalid path is a failure. Case ``i`` of seed ``s`` depends only on
+bad input (including a problem outside the supported range: lengths above 1e12 r_min, ints beyond the float
+range); any other exception or an invalid path is a failure. The kinds cycle through ``cases.KINDS``: random and
+adversarial pairs (extreme headings up to 1e300 rad and poses 3e-9 .. 5e-7 r_min apart among them), bad input,
+huge lengths and huge integers. Case ``i`` of seed ``s`` depends only on
 ``(s, i)``, so a failure is reproduced with ``--only i`` whatever the number of workers.
 
 Prints a progress line, then a summary (per kind: outcomes, failures grouped by problem, the exact inputs of the
@@ -81,6 +84,89 @@ def problem_class(problems: list[str]) -> str:
     return _NUMBER.sub("#", first)[:110]
 
 
+def fuzz_cli_lines(n: int, seed: int) -> list[str]:
+    """Hostile ``ccc-plan path --batch`` lines (``--cli-lines N``): ``n`` good requests and ``n`` hostile lines
+    (JSON nested up to 5 000 deep, integers of 310 to 6 000 digits, random bytes, invalid UTF-8, strings /
+    booleans / null / arrays where numbers belong, NaN / Infinity / 1e400, poses of 2 or 4 numbers, unknown
+    fields, truncated JSON, lines over 1 MiB) shuffled into one batch, run in this process.  Problems: a
+    hostile line not answered ``invalid_input`` on its own line, a good line whose result differs from the
+    batch of good lines alone, a path the validator refuses, output that is not strict JSON."""
+    import io
+
+    from test_cli import check_path_json
+
+    from ccc_planner import cli
+
+    rng = np.random.default_rng([seed, 14])
+
+    def good(i: int) -> dict:
+        pose = lambda: [*rng.uniform(-10, 10, 2).tolist(), float(rng.uniform(-np.pi, np.pi))]  # noqa: E731
+        return {"id": i, "start": pose(), "goal": pose(), "r_min": float(rng.uniform(0.5, 3)),
+                "length": float(rng.uniform(0, 40))}
+
+    def hostile(i: int) -> bytes:
+        base, field = good(i), str(rng.choice(["start", "goal", "length", "r_min"]))
+        text = json.dumps(base)
+        kind = int(rng.integers(10))
+
+        if kind == 0:
+            depth = int(rng.integers(65, 5000))
+            return f'{{"id": {i}, "x": {"[" * depth}{"]" * depth}}}'.encode()
+        def with_literal(literal: str) -> bytes:  # the JSON number text ``literal`` as ``field`` (in a pose: y)
+            value = f"[0, {literal}, 0]" if field in ("start", "goal") else literal
+            return json.dumps({**base, field: 0}).replace(f'"{field}": 0', f'"{field}": {value}').encode()
+
+        if kind == 1:
+            return with_literal("1" + "0" * int(rng.integers(310, 6000)))
+        if kind == 2:
+            return rng.integers(0, 256, int(rng.integers(1, 200)), dtype=np.uint8).tobytes().replace(b"\n", b"{")
+        if kind == 3:
+            return json.dumps({**base, field: ["20", True, None, [], {}, "000"][int(rng.integers(6))]}).encode()
+        if kind == 4:
+            return with_literal(["NaN", "Infinity", "-Infinity", "1e400", "-2e308"][int(rng.integers(5))])
+        if kind == 5:
+            return json.dumps({**base, "start": [0.0] * int(rng.choice([0, 1, 2, 4, 5]))}).encode()
+        if kind == 6:
+            return json.dumps({**base, "r-min": 2.0}).encode()
+        if kind == 7:
+            return text[: int(rng.integers(1, len(text) - 1))].encode()
+        if kind == 8:
+            return text.replace('"id": ', '"id": "\xff\xfe", "x": ').encode("latin-1")
+        if i % 20:  # one line over 1 MiB in twenty of this kind
+            return json.dumps({**base, "length": {"m": 7}}).encode()
+        return json.dumps({**base, "pad": "x" * cli.MAX_LINE_BYTES}).encode()
+
+    goods = [good(i) for i in range(n)]
+    bad = [hostile(n + i) for i in range(n)]
+    order = rng.permutation(2 * n).tolist()
+    lines = [json.dumps(goods[j]).encode() if j < n else bad[j - n] for j in order]
+
+    def run(batch: list[bytes]) -> list[dict]:
+        out = io.StringIO()
+        cli.main(["path", "--batch"], stdin=io.BytesIO(b"".join(line + b"\n" for line in batch)), stdout=out)
+        strict = {"parse_constant": lambda token: {"non-standard JSON token": token}}
+        return [json.loads(line, **strict) for line in out.getvalue().splitlines()]
+
+    alone = run([json.dumps(g).encode() for g in goods])
+    mixed = run(lines)
+    problems = []
+    if len(mixed) != 2 * n or len(alone) != n:
+        return [f"{len(mixed)} result lines for {2 * n} lines ({len(alone)} for the {n} good ones alone)"]
+    for j, result in zip(order, mixed):
+        if j >= n:
+            if result.get("error") != "invalid_input":
+                problems.append(f"hostile line {bad[j - n][:80]!r}: {json.dumps(result)[:200]}")
+        elif result != alone[j]:
+            problems.append(f"good line {j} changed by its neighbours: {json.dumps(result)[:200]}")
+        elif result["ok"]:
+            try:
+                check_path_json({k: v for k, v in result.items() if k != "id"}, goods[j]["start"], goods[j]["goal"],
+                                goods[j]["length"], goods[j]["r_min"])
+            except AssertionError as exc:
+                problems.append(f"good line {j}: invalid path ({exc})")
+    return problems
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the fuzz campaign; returns the exit status (0 when every case behaved)."""
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -92,7 +178,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--only", type=int, default=None, help="run only case INDEX and print it in full")
     ap.add_argument("--show", type=int, default=3, help="failures printed in full per group")
     ap.add_argument("--out", type=Path, default=DEFAULT_OUT)
+    ap.add_argument("--cli-lines", type=int, default=0, metavar="N",
+                    help="instead: N good and N hostile lines through ccc-plan path --batch (fuzz_cli_lines)")
     args = ap.parse_args(argv)
+    if args.cli_lines:
+        problems = fuzz_cli_lines(args.cli_lines, args.seed)
+        print(f"ccc-plan hostile lines: {args.cli_lines} good + {args.cli_lines} hostile, {len(problems)} problems")
+        print("\n".join(problems[: args.show * 10]))
+        return 1 if problems else 0
 
     if args.only is not None:
         rec = run_one((args.seed, args.only, args.smoothest_fraction))

@@ -3,7 +3,7 @@
 
     python bench/run.py              # everything (core ~2 min, node ~5 min on a 2-core machine)
     python bench/run.py --quick      # smoke run: few cases, small batches, 500 node requests
-    python bench/run.py --only core  # or --only node
+    python bench/run.py --only core  # or --only fleet (bench/fleet_bench.py), --only node
     python bench/run.py --full-batch # also run 10^5 batch queries when projected over the time budget
 
 Core numbers: single-threaded wall-clock on this machine (other load on the machine shows up in them: the
@@ -149,7 +149,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run the selected benchmarks; exit status 0 (a MISS is reported, not an error)."""
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="fast smoke run")
-    ap.add_argument("--only", choices=("core", "node"), default=None)
+    ap.add_argument("--only", choices=("core", "fleet", "node"), default=None)
     ap.add_argument("--no-profile", action="store_true", help="skip the cProfile of the core solve")
     ap.add_argument("--full-batch", action="store_true")
     ap.add_argument("--out", type=Path, default=DEFAULT_OUT)
@@ -166,6 +166,11 @@ def main(argv: list[str] | None = None) -> int:
 
         results["core"] = core_bench.run(args.quick, not args.no_profile, args.full_batch)
         rows += core_rows(results["core"])
+    if args.only in (None, "fleet"):
+        import fleet_bench
+
+        results["fleet"] = fleet_bench.run(args.quick)
+        rows += fleet_bench.rows(results["fleet"], _row)
     if args.only in (None, "node"):
         try:
             import rclpy  # noqa: F401 - only to tell whether ROS is importable here

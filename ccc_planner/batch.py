@@ -13,7 +13,8 @@ With ``workers > 1`` the search runs in that many worker processes (numpy holds
 Python's GIL between its calls, so threads barely overlap): each worker sends
 back, per query, the chosen family member (:class:`ccc_planner.solver.MemberChoice`)
 or the error, and this process builds the paths (:func:`ccc_planner.solver.build_choices`)
-while the workers search the next chunks.  The paths are the same either way.
+while the workers search the next chunks.  The paths are the same either way.  With ``client=`` (a Dask
+``distributed.Client``, an optional dependency) the same chunks run as tasks on a Dask cluster instead.
 """
 
 from __future__ import annotations
@@ -21,10 +22,11 @@ from __future__ import annotations
 import gc
 import multiprocessing
 import os
+import pickle
 import threading
 import warnings
-from collections.abc import Iterable, Iterator, Mapping
-from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Callable, Iterable, Iterator, Mapping
+from concurrent.futures import CancelledError, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 
@@ -84,7 +86,7 @@ def _checked_workers(workers: object) -> int:
     return workers
 
 
-def plan_batch(requests: Iterable[Mapping], workers: int | None = 1) -> list[BatchResult]:
+def plan_batch(requests: Iterable[Mapping], workers: int | None = 1, client: object = None) -> list[BatchResult]:
     """Plan every request; each result is a Trajectory or the error for that request.
 
     A request is a mapping ``{"start": [x, y, th], "goal": [x, y, th],
@@ -100,13 +102,18 @@ def plan_batch(requests: Iterable[Mapping], workers: int | None = 1) -> list[Bat
     batches; as with any such pool, a script must call this under ``if __name__ == "__main__":``.
     If the workers fail, the batch is solved in this process with a :class:`RuntimeWarning`.
     The results do not depend on ``workers``.
+
+    ``client``: a Dask ``distributed.Client`` (optional dependency; or a scheduler address
+    ``"tcp://host:port"``, connected for this call): the ``paper`` search runs on its workers instead,
+    in tasks of ``PROCESS_CHUNK`` requests, whatever the batch size; the paths are built here, the same
+    bit for bit.  If the cluster fails, the batch is solved here with a :class:`RuntimeWarning`.
     """
     workers = _checked_workers(workers)
-    with _cycle_collector_paused():
-        return _plan_batch(list(requests), workers)
+    with _cycle_collector_paused(), dask_client(client) as cluster:
+        return _plan_batch(list(requests), workers, cluster)
 
 
-def _plan_batch(requests: list, workers: int) -> list[BatchResult]:
+def _plan_batch(requests: list, workers: int, client: object = None) -> list[BatchResult]:
     results: list[BatchResult | None] = [None] * len(requests)
     parsed = {}
     for i, request in enumerate(requests):
@@ -120,7 +127,9 @@ def _plan_batch(requests: list, workers: int) -> list[BatchResult]:
     if paper:
         arrays = [np.array([parsed[i][field] for i in paper], dtype=float) for field in range(4)]
         solved = None
-        if workers > 1 and len(paper) >= 2 * PROCESS_CHUNK:
+        if client is not None:
+            solved = _solve_on_cluster(*arrays, client)
+        elif workers > 1 and len(paper) >= 2 * PROCESS_CHUNK:
             solved = _solve_in_processes(*arrays, workers)
         if solved is None:
             solved = _solve_here(*arrays)
@@ -218,25 +227,110 @@ def shutdown_workers() -> None:
 def _solve_in_processes(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_mins: np.ndarray,
                         workers: int) -> list[BatchResult] | None:
     """:func:`_solve_here` in worker processes, chunk by chunk; ``None`` (with a warning) if they fail."""
-    bounds = [(lo, min(lo + PROCESS_CHUNK, lengths.size)) for lo in range(0, lengths.size, PROCESS_CHUNK)]
     try:
-        pool = _process_pool(workers)
-        futures = [pool.submit(_solve_task, starts[lo:hi], goals[lo:hi], lengths[lo:hi], r_mins[lo:hi])
-                   for lo, hi in bounds]
-        solved: list[BatchResult] = []
-        for (lo, _), future in zip(bounds, futures):  # build one chunk while the workers search the next
-            part = future.result()
-            chosen = [j for j, value in enumerate(part) if isinstance(value, MemberChoice)]
-            index = np.array(chosen, dtype=int) + lo
-            paths = build_choices(starts[index], goals[index], lengths[index], r_mins[index],
-                                  [part[j] for j in chosen])
-            for j, path in zip(chosen, paths):
-                part[j] = path
-            solved += part
-        return solved
+        return _solve_remotely(starts, goals, lengths, r_mins, _process_pool(workers).submit)
     except (BrokenProcessPool, OSError, RuntimeError) as exc:
         _discard_pool(workers)
         warnings.warn(f"plan_batch: worker processes failed ({type(exc).__name__}: {exc}); solving in this "
                       "process (a script that starts workers must do so under if __name__ == '__main__':)",
+                      RuntimeWarning, stacklevel=3)
+        return None
+
+
+def _solve_remotely(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_mins: np.ndarray,
+                    submit: Callable) -> list[BatchResult]:
+    """:func:`_solve_task` on chunks of ``PROCESS_CHUNK`` queries, each handed to ``submit(fn, *args)``
+    (returning a future), and the chosen members built here, one chunk while the next is searched."""
+    bounds = [(lo, min(lo + PROCESS_CHUNK, lengths.size)) for lo in range(0, lengths.size, PROCESS_CHUNK)]
+    futures = [submit(_solve_task, starts[lo:hi], goals[lo:hi], lengths[lo:hi], r_mins[lo:hi]) for lo, hi in bounds]
+    solved: list[BatchResult] = []
+    for (lo, _), future in zip(bounds, futures):
+        part = future.result()
+        chosen = [j for j, value in enumerate(part) if isinstance(value, MemberChoice)]
+        index = np.array(chosen, dtype=int) + lo
+        paths = build_choices(starts[index], goals[index], lengths[index], r_mins[index], [part[j] for j in chosen])
+        for j, path in zip(chosen, paths):
+            part[j] = path
+        solved += part
+    return solved
+
+
+#: Seconds to wait for a Dask scheduler to answer when connecting by address.
+SCHEDULER_TIMEOUT = 10.0
+
+
+def _distributed(client: object):
+    """The ``distributed`` module; :class:`InvalidInputError` naming ``client`` if it is not installed."""
+    try:
+        import distributed
+    except ImportError:
+        raise InvalidInputError("client", client, "a Dask cluster needs the optional package distributed "
+                                "(pip install distributed)") from None
+    return distributed
+
+
+@contextmanager
+def scheduler_client(address: str) -> Iterator[object]:
+    """A ``distributed.Client`` connected to the Dask scheduler at ``address`` (``"tcp://host:8786"``), closed
+    at the end; :class:`InvalidInputError` (naming ``scheduler``) if distributed is missing or no scheduler
+    answers there within ``SCHEDULER_TIMEOUT`` seconds."""
+    distributed = _distributed(address)
+    try:
+        client = distributed.Client(address, timeout=SCHEDULER_TIMEOUT)
+    except (OSError, TimeoutError, ValueError) as exc:  # refused, unreachable, or not an address
+        raise InvalidInputError("scheduler", address, f"cannot connect ({type(exc).__name__}: {exc})") from None
+    try:
+        yield client
+    finally:
+        client.close()
+
+
+@contextmanager
+def dask_client(client: object) -> Iterator[object]:
+    """``client`` checked: ``None``, a ``distributed.Client``, or a scheduler address (connected by
+    :func:`scheduler_client`).  Raises :class:`InvalidInputError` if ``distributed`` (optional) is missing or
+    ``client`` is neither."""
+    if client is None:
+        yield None
+        return
+    distributed = _distributed(client)
+    if isinstance(client, distributed.Client):
+        yield client
+    elif isinstance(client, str):
+        with scheduler_client(client) as connected:
+            yield connected
+    else:
+        raise InvalidInputError("client", client, "must be a distributed.Client or a scheduler address "
+                                "such as 'tcp://host:8786'")
+
+
+def _pickled(fn: Callable, *args: object) -> bytes:
+    """``fn(*args)`` pickled: what a cluster task returns (Dask serialises a list of 1 024 small objects one by
+    one, about 1.5x the cost of the task itself; one bytes object costs nothing)."""
+    return pickle.dumps(fn(*args), protocol=pickle.HIGHEST_PROTOCOL)
+
+
+class _Unpickled:
+    """A Dask future of :func:`_pickled` whose ``result()`` is the unpickled value."""
+
+    def __init__(self, future) -> None:
+        self._future = future
+
+    def result(self) -> object:
+        return pickle.loads(self._future.result())  # our own workers' output (Dask itself moves pickles)
+
+
+def _solve_on_cluster(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_mins: np.ndarray,
+                      client) -> list[BatchResult] | None:
+    """:func:`_solve_here` on a Dask cluster, chunk by chunk; ``None`` (with a warning) if the cluster fails."""
+    from distributed.scheduler import KilledWorker
+
+    def submit(fn: Callable, *args: np.ndarray) -> _Unpickled:
+        return _Unpickled(client.submit(_pickled, fn, *args, pure=False))
+
+    try:
+        return _solve_remotely(starts, goals, lengths, r_mins, submit)
+    except (KilledWorker, CancelledError, TimeoutError, OSError) as exc:
+        warnings.warn(f"plan_batch: the Dask cluster failed ({type(exc).__name__}: {exc}); solving in this process",
                       RuntimeWarning, stacklevel=3)
         return None

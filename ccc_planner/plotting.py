@@ -11,7 +11,8 @@ for it.
   Section on elongation), split at the jump discontinuities k_a, k_b and at
   k = +-pi/2, with the mask of members whose middle radius obeys |r2| >= r_min;
 * :func:`plot_reach`: those curves (invalid members greyed), the reachable set
-  of Chen et al. and its gap shaded, l_m, l1, l2 marked.
+  of Chen et al. and its gap shaded, l_m, l1, l2 marked;
+* :func:`plot_fleet`: a fleet's paths and each vehicle's feasible arrival times, F and T.
 """
 
 from __future__ import annotations
@@ -128,6 +129,27 @@ def plot_paths(trajs: Sequence[Trajectory], out: str | Path, labels: Sequence[st
     return _save(fig, out)
 
 
+def plot_sweep(panels: Sequence[tuple[str, Sequence[Trajectory]]], out: str | Path, title: str = "") -> Path:
+    """PNG of length sweeps side by side: each panel ``(caption, paths)`` draws its paths (same start and goal)
+    coloured by length (metres, one colour bar), e.g. the ``continuous`` against the ``paper`` objective."""
+    if not panels or not all(paths for _, paths in panels):
+        raise ValueError("plot_sweep needs at least one panel, each with at least one path")
+    plt = _pyplot()
+    lengths = [p.length for _, paths in panels for p in paths]
+    norm = plt.Normalize(min(lengths), max(lengths))
+    cmap = plt.get_cmap("viridis")
+    fig, axes = plt.subplots(1, len(panels), figsize=(6.5 * len(panels), 6), layout="constrained", squeeze=False)
+    for ax, (caption, paths) in zip(axes[0], panels):
+        for traj in paths:
+            draw_path(ax, traj, color=cmap(norm(traj.length)), circles=False, linewidth=1.0)
+        _finish_plane(ax, paths[0].start, paths[0].goal)
+        ax.set_title(caption, fontsize=10)
+    fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap=cmap), ax=list(axes[0]), label="length (m)", shrink=0.8)
+    if title:
+        fig.suptitle(title, fontsize=11)
+    return _save(fig, out)
+
+
 # ---------------------------------------------------------------------------------------------
 # l(k) along the families
 
@@ -227,4 +249,87 @@ def plot_reach(start: object, goal: object, r_min: float, out: str | Path) -> Pa
     return _save(fig, out)
 
 
-__all__ = ["LengthCurve", "draw_path", "length_curves", "path_title", "plot_path", "plot_paths", "plot_reach"]
+# ---------------------------------------------------------------------------------------------
+# fleets
+
+
+#: Vehicles with their own row in the feasible-times strip of :func:`plot_fleet` (the rest are summed up).
+STRIP_ROWS = 24
+#: Vehicles whose goal gets an id label in :func:`plot_fleet`; up to ``LEGEND_VEHICLES``, also a legend entry.
+LABELLED_VEHICLES = 24
+LEGEND_VEHICLES = 12
+
+
+def _time_bars(ax, row: float, intervals, right: float, color: str, height: float = 0.6) -> None:
+    """Closed time intervals (seconds) as bars on ``row``, unbounded ones to ``right``; points as ticks."""
+    for lo, hi in intervals:
+        if lo > right:
+            continue
+        if lo == hi:
+            ax.plot([lo], [row], marker="|", ms=12, mew=2.0, color=color)
+        else:
+            ax.broken_barh([(lo, min(hi, right) - lo)], (row - height / 2, height), color=color, alpha=0.75)
+
+
+def plot_fleet(result, out: str | Path, title: str | None = None) -> Path:
+    """PNG of a planned fleet (:class:`ccc_planner.fleet.FleetPlan`): every vehicle's path, start and goal, the
+    two nearest vehicles at the separation time joined by a dashed line; below, a strip of each vehicle's
+    feasible arrival times T (seconds, its own set), F (their intersection) and T marked."""
+    from .fleet import path_table, positions_at
+
+    plt = _pyplot()
+    n = len(result.paths)
+    rows = min(n, STRIP_ROWS)
+    fig, (plane, strip) = plt.subplots(2, 1, figsize=(9, 9 + 0.12 * rows), layout="constrained",
+                                       gridspec_kw={"height_ratios": [3.0, 0.6 + 0.12 * (rows + 1)]})
+    extent = max(1.0, max(max(math.dist(p.start[:2], p.goal[:2]), p.length) for p in result.paths))
+    for i, path in enumerate(result.paths):
+        color = COLORS[i % len(COLORS)]
+        label = str(result.ids[i]) if i < LABELLED_VEHICLES else None
+        if path.segments:
+            draw_path(plane, path, color, label if n <= LEGEND_VEHICLES else None, circles=False,
+                      linewidth=1.6 if n <= 50 else 0.8)
+        if n <= 4 * LABELLED_VEHICLES:
+            draw_pose(plane, path.start, 0.04 * extent, color, "")
+            draw_pose(plane, path.goal, 0.04 * extent, color, "")
+        if label is not None:
+            plane.annotate(label, path.goal[:2], textcoords="offset points", xytext=(4, 4), fontsize=8, color=color)
+    if result.min_separation is not None:
+        i, j = (result.ids.index(ident) for ident in result.separation_pair)
+        table = path_table([result.paths[i], result.paths[j]])
+        where = positions_at(table, np.array([result.speeds[i], result.speeds[j]]) * result.separation_time)
+        plane.plot(where.real, where.imag, "k--", lw=1.0, marker="o", ms=4,
+                   label=f"nearest: {result.min_separation:.3g} m at t = {result.separation_time:.3g} s")
+    plane.set_aspect("equal", adjustable="datalim")
+    plane.set_xlabel("x (m)")
+    plane.set_ylabel("y (m)")
+    plane.grid(True, alpha=0.3)
+    plane.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))  # outside: "best" is slow
+    plane.set_title(title or f"{n} vehicle{'s' * (n != 1)}, common arrival time T = {result.arrival_time:.6g} s",
+                    fontsize=10)
+    finite = [v for sets in result.vehicle_times[:rows] for lo, hi in sets for v in (lo, hi) if math.isfinite(v)]
+    finite += [v for lo, hi in result.feasible_times for v in (lo, hi) if math.isfinite(v)]
+    marks = [result.arrival_time] + ([] if result.desired_time is None else [result.desired_time])
+    right = max([max(marks) * 1.25 + 1.0, *(v * 1.1 for v in finite)])
+    left = min([0.0, result.window[0] if math.isfinite(result.window[0]) else 0.0, *finite, *marks])
+    for row in range(rows):
+        _time_bars(strip, rows - row, result.vehicle_times[row], right, COLORS[row % len(COLORS)], 0.5)
+    _time_bars(strip, 0, result.feasible_times, right, "tab:green", 0.8)
+    strip.axvline(result.arrival_time, color="red", lw=1.4, label=f"T = {result.arrival_time:.6g} s")
+    if result.desired_time is not None and not result.desired_time_met:
+        strip.axvline(result.desired_time, color="red", ls=":", lw=1.2, label=f"desired {result.desired_time:.6g} s")
+    lo, hi = result.window
+    if lo > left or math.isfinite(hi):
+        strip.axvspan(max(lo, left), min(hi, right), color="0.5", alpha=0.12, lw=0, label="window")
+    names = [str(ident) for ident in result.ids[:rows]]
+    strip.set_yticks(range(rows + 1), ["F", *reversed(names)], fontsize=7)
+    strip.set_xlim(left, right)
+    strip.set_ylim(-0.8, rows + 0.8)
+    strip.set_xlabel("common arrival time T (s)" + (f";  {n - rows} more vehicles not shown" if n > rows else ""))
+    strip.grid(True, axis="x", alpha=0.3)
+    strip.legend(fontsize=7, loc="lower right")
+    return _save(fig, out)
+
+
+__all__ = ["LengthCurve", "draw_path", "length_curves", "path_title", "plot_fleet", "plot_path", "plot_paths",
+           "plot_reach"]

@@ -135,6 +135,7 @@ def test_unreachable_below_shortest():
     ["--length", "7", "--r-min", "nan"], [],  # no length at all
     ["--length", "7", "--speed", "1", "--arrival-time", "7"], ["--speed", "1"], ["--arrival-time", "3"],
     ["--speed", "0", "--arrival-time", "3"], ["--speed", "1", "--arrival-time", "-3"],
+    ["--length", "abc"],  # a value that is no number: invalid_input JSON (was an argparse usage error)
 ])
 def test_invalid_input(extra):
     d = run_json(["path", *EX1, *extra], expect=EXIT_INVALID)
@@ -148,7 +149,7 @@ def test_missing_pose_is_invalid_input():
 
 @pytest.mark.parametrize("argv", [
     [], ["nope"], ["path", "--start", "1", "2", "--goal", "0", "0", "0", "--length", "3"],
-    ["path", *EX1, "--length", "abc"], ["path", *EX1, "--length", "7", "--objective", "fastest"],
+    ["path", *EX1, "--length", "7", "--objective", "fastest"],
 ])
 def test_argparse_errors_exit_non_zero(argv, capsys):
     code, out = run(argv)

@@ -1,0 +1,565 @@
+"""Fleet arrival: paths of lengths that make several vehicles arrive together (or in a fixed order).
+
+Vehicle ``i`` has start ``A_i``, goal ``B_i`` (one frame for all), minimum turning radius ``r_i``
+(metres), constant speed ``v_i > 0`` (m/s) and arrival offset ``d_i`` (seconds): it arrives at
+``T + d_i``; all depart at ``t = 0``.  With ``R_i`` its reachable-length set (Chen et al.; the
+paper's Theorem on maximal reachable lengths), the feasible common times are
+
+    ``F = { T : T + d_i >= 0 and v_i (T + d_i) in R_i for every i }``,
+
+a union of closed intervals (isolated points where poses coincide: length 0).  :func:`plan_fleet`
+computes every ``R_i`` vectorised (:func:`ccc_planner.reachability.reachable_intervals`, as
+:func:`ccc_planner.batch.plan_batch` does), intersects them exactly (:mod:`ccc_planner.time_sets`),
+picks ``T`` (the earliest in the window, or ``desired_time`` / the nearest feasible time to it) and
+plans every path of length ``v_i (T + d_i)`` with :func:`~ccc_planner.batch.plan_batch` (fleets up to
+``SMALL_FLEET`` vehicles: the float code path, per-vehicle sets and :func:`ccc_planner.plan`, which is
+faster for a few; either way each path is planned with the same code as its set).  It also
+reports the smallest distance between two vehicles at equal times (:func:`min_separation`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from . import time_sets
+from .errors import CCCPlannerError, InvalidInputError, PlanningFailure, UnreachableLengthError, format_intervals
+from .geometry import TWO_PI, Trajectory, as_number, as_pose, check_supported, positive_finite
+from .reachability import reachable_intervals, reachable_lengths
+from .solver import OBJECTIVES, plan
+
+#: Fleets up to this size use the float code path (per-vehicle sets and :func:`ccc_planner.plan`); larger
+#: ones the vectorised one (:func:`vehicle_time_sets`, :func:`ccc_planner.batch.plan_batch`).
+SMALL_FLEET = 32
+#: Default arc-length step (metres) of the fastest vehicle between separation samples (the node's
+#: ``path_resolution`` default).
+SEPARATION_RESOLUTION = 0.05
+#: At most this many sample times for the separation; a coarser time step beyond (reported).
+MAX_SEPARATION_STEPS = 100_000
+#: Fleets up to this size screen every pair (:func:`_all_pairs`); larger ones screen pairs with a k-d tree.
+ALL_PAIRS_VEHICLES = 48
+#: (pair, block) candidates scanned at once, and pair distances at block middles computed at once (memory).
+CANDIDATE_CHUNK = 32_768
+MIDDLE_CHUNK = 1 << 18
+#: Sample steps per k-d tree in large fleets (a multiple of ``SCREEN_BLOCK``): fewer trees, more pairs each.
+TREE_SPAN = 64
+#: Sample times per screened block: pairs farther apart at the block's middle than the best distance so far
+#: plus what they can close in half a block are not compared at the block's sample times.
+SCREEN_BLOCK = 16
+
+
+@dataclass(frozen=True)
+class FleetVehicle:
+    """One vehicle of a fleet.
+
+    Attributes:
+        start, goal: poses ``(x m, y m, heading rad)``, all vehicles in one frame.
+        r_min: minimum turning radius, metres (> 0).
+        speed: constant speed, m/s (> 0).
+        offset: arrival offset ``d``, seconds: the vehicle arrives at ``T + offset``.
+        id: a label echoed in results and errors (default: the vehicle's index).
+    """
+
+    start: Sequence[float]
+    goal: Sequence[float]
+    r_min: float = 1.0
+    speed: float = 1.0
+    offset: float = 0.0
+    id: Any = None
+
+
+@dataclass(frozen=True)
+class FleetPlan:
+    """The result of :func:`plan_fleet`.
+
+    Attributes:
+        arrival_time: the common time ``T``, seconds.
+        feasible_times: ``F`` within the window, sorted closed intervals ``(lo, hi)`` in seconds
+            (``hi = inf`` for the unbounded one; ``lo == hi`` an isolated point).
+        paths: each vehicle's path of length ``speed * (T + offset)``, in input order.
+        ids: each vehicle's id (its index where none was given).
+        arrival_times: ``T + offset`` per vehicle, seconds.
+        speeds, offsets: per vehicle, m/s and seconds.
+        desired_time: the requested ``T`` (seconds) or ``None``.
+        desired_time_met: ``True`` when ``T == desired_time``; ``False`` when ``T`` is the nearest feasible
+            time instead (``note`` says so); ``None`` without a desired time.
+        note: a sentence when the desired time was moved, else ``""``.
+        min_separation: the smallest distance (metres) between two vehicles at equal sample times while
+            both travel (``None`` for one vehicle or when not computed); ``separation_pair``: their ids,
+            ``separation_time``: when (seconds), ``separation_time_step``: the sampling step (seconds).
+        window: ``(earliest, latest)`` seconds (``latest = inf`` when unbounded).
+        vehicle_times: each vehicle's own feasible times ``T`` (seconds; ``F`` is their intersection), as
+            closed intervals.
+    """
+
+    arrival_time: float
+    feasible_times: tuple[tuple[float, float], ...]
+    paths: tuple[Trajectory, ...]
+    ids: tuple[Any, ...]
+    arrival_times: tuple[float, ...]
+    speeds: tuple[float, ...]
+    offsets: tuple[float, ...]
+    desired_time: float | None = None
+    desired_time_met: bool | None = None
+    note: str = ""
+    min_separation: float | None = None
+    separation_pair: tuple[Any, Any] | None = None
+    separation_time: float | None = None
+    separation_time_step: float | None = None
+    window: tuple[float, float] = field(default=(0.0, math.inf))
+    vehicle_times: tuple[tuple[tuple[float, float], ...], ...] = ()
+
+
+class InfeasibleArrivalError(UnreachableLengthError):
+    """No common arrival time satisfies every vehicle within the window (or none at all).
+
+    Attributes:
+        feasible_times: ``F`` without the window (seconds), so a caller can widen the window.
+        window: ``(earliest, latest)`` seconds (``latest = inf`` when unbounded).
+        Also those of :class:`UnreachableLengthError`, in seconds: ``reachable`` (= ``feasible_times``),
+        ``nearest_below``, ``nearest_above`` of ``desired_length`` (the desired time, else ``earliest``).
+    """
+
+    def __init__(self, feasible_times: Sequence[tuple[float, float]], window: tuple[float, float],
+                 desired_time: float | None = None) -> None:
+        self.window = (float(window[0]), float(window[1]))
+        self.desired_time = desired_time
+        reference = self.window[0] if desired_time is None else desired_time
+        super().__init__(reference, feasible_times, what="common arrival time", unit="s")
+        self.feasible_times = self.reachable
+        shown = format_intervals(self.feasible_times) if self.feasible_times else "none"
+        message = (f"no common arrival time in the window [{self.window[0]:.9g}, {self.window[1]:.9g}] s; "
+                   f"feasible common arrival times: {shown} s")
+        self.args = (message,)
+
+    def __str__(self) -> str:
+        return self.args[0]
+
+    def __reduce__(self):  # picklable (a cluster worker sends it back): rebuilt from its arguments
+        return type(self), (self.feasible_times, self.window, self.desired_time)
+
+
+# ---------------------------------------------------------------------------------------------
+# Input
+
+
+def _finite(value: object, name: str) -> float:
+    """A finite real number (not a bool or text: :func:`ccc_planner.geometry.as_number`), as a float."""
+    v = as_number(value, name)
+    if not math.isfinite(v):
+        raise InvalidInputError(name, value, "must be finite")
+    return v
+
+
+VEHICLE_FIELDS = ("start", "goal", "r_min", "speed", "offset", "id")
+
+
+def as_vehicle(value: object, index: int) -> FleetVehicle:
+    """A :class:`FleetVehicle` from itself or a mapping with its field names; raises InvalidInputError."""
+    if isinstance(value, FleetVehicle):
+        return value
+    if not isinstance(value, Mapping):
+        raise InvalidInputError(f"vehicles[{index}]", value, "a vehicle is a FleetVehicle or a mapping")
+    unknown = sorted(set(value) - set(VEHICLE_FIELDS))
+    if unknown:
+        raise InvalidInputError(f"vehicles[{index}]", dict(value), f"unknown field(s) {', '.join(map(str, unknown))}")
+    missing = [key for key in ("start", "goal") if key not in value]
+    if missing:
+        raise InvalidInputError(f"vehicles[{index}]", dict(value), f"missing {', '.join(missing)}")
+    return FleetVehicle(**value)
+
+
+class FleetColumns:
+    """A validated fleet as columns: ``ids``, (N, 3) ``starts`` and ``goals`` (metres, radians), (N,) ``r_mins``
+    (m), ``speeds`` (m/s), ``offsets`` (s).  Raises :class:`InvalidInputError` naming the vehicle and field."""
+
+    def __init__(self, vehicles: object) -> None:
+        if isinstance(vehicles, (str, bytes, Mapping)) or not isinstance(vehicles, Sequence):
+            raise InvalidInputError("vehicles", vehicles, "must be a list of vehicles")
+        if not vehicles:
+            raise InvalidInputError("vehicles", vehicles, "needs at least one vehicle")
+        ids, rows = [], []
+        for index, raw in enumerate(vehicles):
+            vehicle = as_vehicle(raw, index)
+            ident = index if vehicle.id is None else vehicle.id
+            label = f"vehicles[{index}]" + ("" if vehicle.id is None else f" (id {vehicle.id!r})")
+            start, goal = as_pose(vehicle.start, f"{label}.start"), as_pose(vehicle.goal, f"{label}.goal")
+            r_min = positive_finite(vehicle.r_min, f"{label}.r_min")
+            speed = positive_finite(vehicle.speed, f"{label}.speed")
+            offset = _finite(vehicle.offset, f"{label}.offset")
+            try:
+                check_supported(start, goal, r_min)
+            except InvalidInputError as exc:
+                raise InvalidInputError(f"{label}.{exc.name}", exc.value, exc.reason) from None
+            rows.append((*start, *goal, r_min, speed, offset))
+            ids.append(ident)
+        seen: dict[Any, int] = {}
+        for index, ident in enumerate(ids):
+            try:
+                first = seen.setdefault(ident, index)
+            except TypeError:
+                raise InvalidInputError(f"vehicles[{index}].id", ident, "must be hashable (e.g. a string)") from None
+            if first != index:
+                raise InvalidInputError(f"vehicles[{index}].id", ident, f"repeats the id of vehicles[{first}]")
+        table = np.array(rows, dtype=float)
+        self.ids = tuple(ids)
+        self.starts, self.goals = table[:, 0:3], table[:, 3:6]
+        self.r_mins, self.speeds, self.offsets = table[:, 6], table[:, 7], table[:, 8]
+
+
+def _window(earliest: object, latest: object) -> tuple[float, float]:
+    lo = as_number(earliest, "earliest")
+    if math.isnan(lo) or lo == math.inf:
+        raise InvalidInputError("earliest", earliest, "must be finite (or -inf: no lower bound)")
+    if latest is None or as_number(latest, "latest") == math.inf:
+        return lo, math.inf
+    hi = _finite(latest, "latest")
+    if hi < lo:
+        raise InvalidInputError("latest", latest, f"must be >= earliest = {lo!r}")
+    return lo, hi
+
+
+# ---------------------------------------------------------------------------------------------
+# Feasible times
+
+
+def vehicle_time_sets(starts: np.ndarray, goals: np.ndarray, r_mins: np.ndarray, speeds: np.ndarray,
+                      offsets: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Each vehicle's arrival-time set (seconds) ``[first, inf)`` minus the open gap ``(gap_lo, gap_hi)``
+    where ``has_gap``: its reachable-length set (vectorised :func:`ccc_planner.reachability.reachable_intervals`
+    with the bounds of :func:`ccc_planner.reachability.length_intervals`) divided by the speed, less the
+    offset.  Arrays of N validated vehicles: poses (N, 3) in metres and radians, r_mins (m), speeds (m/s),
+    offsets (s)."""
+    reach = reachable_intervals(starts, goals, r_mins)
+    coincident = reach.class_code == 0
+    with np.errstate(invalid="ignore"):  # l1, l2 are nan where there is no gap
+        upper = np.where(coincident, reach.l_m, np.maximum(reach.l1, reach.l_m))
+        has_gap = reach.has_gap & (coincident | (upper < reach.l2))
+    lower = np.where(coincident, TWO_PI * r_mins, reach.l2)
+    return reach.l_m / speeds - offsets, upper / speeds - offsets, lower / speeds - offsets, has_gap
+
+
+def _scalar_time_sets(fleet: FleetColumns) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`vehicle_time_sets` from each vehicle's :func:`ccc_planner.reachability.reachable_lengths` (the
+    float code path, cached: the sets :func:`ccc_planner.plan` checks the lengths against)."""
+    n = len(fleet.ids)
+    first, gap_lo, gap_hi = np.zeros(n), np.full(n, math.nan), np.full(n, math.nan)
+    for i, (a, b, r) in enumerate(zip(fleet.starts.tolist(), fleet.goals.tolist(), fleet.r_mins.tolist())):
+        intervals = reachable_lengths(a, b, r).intervals
+        first[i] = intervals[0][0]
+        if len(intervals) > 1:
+            gap_lo[i], gap_hi[i] = intervals[0][1], intervals[1][0]
+    v, d = fleet.speeds, fleet.offsets
+    return first / v - d, gap_lo / v - d, gap_hi / v - d, ~np.isnan(gap_lo)
+
+
+def _time_sets(fleet: FleetColumns, scalar: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Every vehicle's time set (seconds), from the float sets (``scalar``) or the vectorised ones."""
+    if scalar:
+        return _scalar_time_sets(fleet)
+    return vehicle_time_sets(fleet.starts, fleet.goals, fleet.r_mins, fleet.speeds, fleet.offsets)
+
+
+def _common(sets: tuple[np.ndarray, ...], earliest: float = -math.inf, latest: float = math.inf
+            ) -> tuple[tuple[float, float], ...]:
+    """F (seconds) within ``[earliest, latest]`` of the vehicles' time sets."""
+    first, gap_lo, gap_hi, has_gap = sets
+    return time_sets.common_times(first, gap_lo[has_gap], gap_hi[has_gap], earliest, latest)
+
+
+def _as_intervals(sets: tuple[np.ndarray, ...]) -> tuple[tuple[tuple[float, float], ...], ...]:
+    """Each vehicle's time set (seconds) as closed intervals."""
+    out = []
+    for first, gap_lo, gap_hi, has_gap in zip(*(column.tolist() for column in sets)):
+        out.append(((first, gap_lo), (gap_hi, math.inf)) if has_gap else ((first, math.inf),))
+    return tuple(out)
+
+
+def feasible_arrival_times(vehicles: Sequence[FleetVehicle | Mapping], earliest: float = 0.0,
+                           latest: float | None = None) -> tuple[tuple[float, float], ...]:
+    """The feasible common arrival times ``F`` (seconds) within ``[earliest, latest]`` (``None``: unbounded)."""
+    fleet = FleetColumns(vehicles)
+    return _common(_time_sets(fleet, len(fleet.ids) <= SMALL_FLEET), *_window(earliest, latest))
+
+
+# ---------------------------------------------------------------------------------------------
+# Separation
+
+
+class PathTable(NamedTuple):
+    """N paths as arrays over (path, segment slot) (N, 3), for :func:`positions_at`: the arc length where
+    each slot starts (m), its curvature (1/m), its start heading (rad), start point and, on arcs, turning
+    centre (complex, m), and each path's length (N,) (m).  Missing slots are empty, at the path's end."""
+
+    begin: np.ndarray
+    kappa: np.ndarray
+    heading: np.ndarray
+    point: np.ndarray
+    center: np.ndarray
+    length: np.ndarray
+
+
+def path_table(paths: Sequence[Trajectory]) -> PathTable:
+    """The :class:`PathTable` of ``paths``."""
+    n = len(paths)
+    length, kappa, heading = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
+    point, center = np.zeros((n, 3), dtype=complex), np.zeros((n, 3), dtype=complex)
+    for i, path in enumerate(paths):
+        end = path.end_pose
+        point[i], heading[i] = complex(end.x, end.y), end.theta
+        for j, seg in enumerate(path.segments[:3]):
+            point[i, j], heading[i, j] = complex(seg.start.x, seg.start.y), seg.start.theta
+            kappa[i, j], length[i, j] = seg.curvature, seg.length
+            if seg.center is not None:
+                center[i, j] = complex(*seg.center)
+    begin = np.concatenate([np.zeros((n, 1)), np.cumsum(length, axis=1)[:, :2]], axis=1)
+    total = np.array([path.length for path in paths], dtype=float)
+    return PathTable(begin, kappa, heading, point, center, total)
+
+
+def positions_at(table: PathTable, arc_length: np.ndarray, paths: np.ndarray | None = None) -> np.ndarray:
+    """Positions (..., M) as complex numbers (metres) at arc lengths ``arc_length`` (..., M) in metres, clamped
+    to each path, of the paths ``paths`` (M indices into ``table``; default all N): ``p0 + u e^(i theta0)`` on
+    a straight, ``c - i r e^(i theta)`` with ``theta = theta0 + u / r`` on an arc of signed radius ``r`` and
+    centre ``c`` (the pose ``u`` metres into the segment)."""
+    rows = np.arange(table.length.size) if paths is None else np.asarray(paths, dtype=np.intp)
+    begin = table.begin[rows]
+    s = np.clip(arc_length, 0.0, table.length[rows])
+    slot = (s > begin[:, 1]).astype(np.intp) + (s > begin[:, 2])  # a join: the segment ending there
+    flat = slot + 3 * rows
+    u = s - table.begin.ravel()[flat]
+    kappa = table.kappa.ravel()[flat]
+    straight = kappa == 0.0
+    theta = table.heading.ravel()[flat] + u * kappa
+    turn = np.cos(theta) + 1j * np.sin(theta)
+    radius = 1.0 / np.where(straight, 1.0, kappa)
+    return np.where(straight, table.point.ravel()[flat] + u * turn, table.center.ravel()[flat] - 1j * radius * turn)
+
+
+def min_separation(paths: Sequence[Trajectory], speeds: Sequence[float], travel_times: Sequence[float],
+                   resolution: float = SEPARATION_RESOLUTION) -> tuple[float, int, int, float, float] | None:
+    """The smallest distance between two vehicles at equal times while both travel.
+
+    Vehicle ``i`` follows ``paths[i]`` at ``speeds[i]`` m/s from ``t = 0`` to ``travel_times[i]``
+    seconds.  Sample times are ``t_k = k dt`` with ``dt = resolution / max(speeds)`` (each vehicle moves
+    at most ``resolution`` metres between samples; coarser if that would exceed ``MAX_SEPARATION_STEPS``
+    samples).  Returns ``(distance m, i, j, t s, dt s)``, or ``None`` for fewer than two vehicles; ties go to
+    the earliest time, then the lowest pair ``(i, j)``.  Pairs are screened per block of ``SCREEN_BLOCK``
+    samples (every pair in small fleets, a k-d tree in large ones); the result is that of comparing every
+    pair at every sample time.
+    """
+    n = len(paths)
+    if n < 2:
+        return None
+    speeds = np.asarray(speeds, dtype=float)
+    ends = np.asarray(travel_times, dtype=float)
+    horizon = float(ends.max())
+    dt = resolution / float(speeds.max())
+    if horizon / dt > MAX_SEPARATION_STEPS:
+        dt = horizon / MAX_SEPARATION_STEPS
+    steps = int(math.floor(horizon / dt)) + 1
+    table = path_table(paths)
+
+    best = _all_pairs(table, speeds, ends, dt, steps) if n <= ALL_PAIRS_VEHICLES else _tree_pairs(
+        table, speeds, ends, dt, steps)
+    distance, when, i, j = best
+    return distance, i, j, when, dt
+
+
+#: The best separation so far: (distance m, time s, i, j), ordered as ties are broken.
+_Best = tuple[float, float, int, int]
+
+
+def _scan(table: PathTable, speeds: np.ndarray, ends: np.ndarray, dt: float, k0: np.ndarray, k1: np.ndarray,
+          i: np.ndarray, j: np.ndarray, best: _Best) -> _Best:
+    """The nearest of ``best`` and candidates ``c``: pair ``(i[c], j[c])`` at every sample step of
+    ``[k0[c], k1[c])`` (at most ``SCREEN_BLOCK``) while both travel; ``CANDIDATE_CHUNK`` at a time."""
+    offsets = np.arange(SCREEN_BLOCK)
+    for lo in range(0, i.size, CANDIDATE_CHUNK):
+        a, b = i[lo:lo + CANDIDATE_CHUNK], j[lo:lo + CANDIDATE_CHUNK]
+        k = k0[lo:lo + CANDIDATE_CHUNK, None] + offsets
+        valid = k < k1[lo:lo + CANDIDATE_CHUNK, None]
+        times = np.where(valid, k, 0) * dt  # (C, B) seconds
+        p_a = positions_at(table, (times * speeds[a][:, None]).T, a)
+        p_b = positions_at(table, (times * speeds[b][:, None]).T, b)
+        live = (valid & (times <= ends[a][:, None]) & (times <= ends[b][:, None])).T
+        dist = np.where(live, np.abs(p_a - p_b), np.inf)  # (B, C)
+        least = float(dist.min())
+        if least > best[0]:
+            continue
+        step, column = np.nonzero(dist == least)
+        pick = np.lexsort((b[column], a[column], k[column, step]))[0]  # ties: earliest time, then lowest pair
+        step, column = step[pick], column[pick]
+        best = min(best, (least, float(times[column, step]), int(a[column]), int(b[column])))
+    return best
+
+
+def _screen_pairs(table: PathTable, speeds: np.ndarray, ends: np.ndarray, dt: float, starts: np.ndarray,
+                  stops: np.ndarray, first: np.ndarray, second: np.ndarray, best: _Best) -> _Best:
+    """The nearest of ``best`` and pairs ``(first, second)`` over the blocks ``[starts, stops)`` of sample steps:
+    a pair's distance changes by at most ``(v_i + v_j) dt`` per step, so its distance at a block's middle
+    bounds it over the block, and only (pair, block)s that can beat the nearest so far are scanned."""
+    mids = starts + (stops - starts) // 2
+    half = np.maximum(mids - starts, stops - 1 - mids)
+    for p0 in range(0, first.size, MIDDLE_CHUNK):
+        i, j = first[p0:p0 + MIDDLE_CHUNK], second[p0:p0 + MIDDLE_CHUNK]
+        closing = (speeds[i] + speeds[j]) * dt  # per pair and step
+        involved, inverse = np.unique(np.concatenate([i, j]), return_inverse=True)
+        a, b = inverse[:i.size], inverse[i.size:]
+        group = max(1, MIDDLE_CHUNK // i.size)
+        for lo in range(0, starts.size, group):
+            part = slice(lo, lo + group)
+            t_mid = mids[part] * dt
+            at_mid = positions_at(table, t_mid[:, None] * speeds[involved], involved)
+            live = (t_mid[:, None] <= ends[involved])
+            d_mid = np.abs(at_mid[:, a] - at_mid[:, b])  # (G, P)
+            upper = min(best[0], float(np.min(np.where(live[:, a] & live[:, b], d_mid, np.inf))))
+            block, pair = np.nonzero(d_mid - half[part, None] * closing <= upper * (1.0 + 1e-9) + 1e-300)
+            block += lo  # the margin keeps ties and covers round-off
+            best = _scan(table, speeds, ends, dt, starts[block], stops[block], i[pair], j[pair], best)
+    return best
+
+
+def _all_pairs(table: PathTable, speeds: np.ndarray, ends: np.ndarray, dt: float, steps: int) -> _Best:
+    """:func:`min_separation` of a small fleet: every pair screened over blocks of ``SCREEN_BLOCK`` steps."""
+    first, second = np.triu_indices(table.length.size, 1)
+    starts = np.arange(0, steps, SCREEN_BLOCK)
+    return _screen_pairs(table, speeds, ends, dt, starts, np.minimum(starts + SCREEN_BLOCK, steps), first, second,
+                         (math.inf, 0.0, 0, 1))
+
+
+def _tree_pairs(table: PathTable, speeds: np.ndarray, ends: np.ndarray, dt: float, steps: int) -> _Best:
+    """:func:`min_separation` of a large fleet: per span of ``TREE_SPAN`` sample steps, the pairs a k-d tree
+    finds within reach at the span's middle (the nearest distance so far plus what two vehicles can close in
+    half a span) are screened over its blocks of ``SCREEN_BLOCK`` steps."""
+    from scipy.spatial import cKDTree  # here: importing ccc_planner does not pay for scipy.spatial
+
+    n = table.length.size
+    closing = 2.0 * float(speeds.max()) * dt  # what a pair can close per sample step
+    best = _nearest_at_start(table, n)  # every vehicle travels at t = 0: a distance that occurs
+    for k0 in range(0, steps, TREE_SPAN):
+        k1 = min(steps, k0 + TREE_SPAN)
+        mid = (k1 - k0) // 2
+        middle = positions_at(table, (k0 + mid) * dt * speeds)  # clamped: a vehicle that arrived stays
+        reach = best[0] + closing * max(mid, k1 - k0 - 1 - mid)
+        pairs = cKDTree(np.column_stack([middle.real, middle.imag])).query_pairs(
+            reach * (1.0 + 1e-9) + 1e-300, output_type="ndarray")
+        if pairs.size:
+            starts = np.arange(k0, k1, SCREEN_BLOCK)
+            best = _screen_pairs(table, speeds, ends, dt, starts, np.minimum(starts + SCREEN_BLOCK, k1),
+                                 pairs[:, 0], pairs[:, 1], best)
+    return best
+
+
+def _nearest_at_start(table: PathTable, n: int) -> _Best:
+    """The nearest two vehicles at t = 0: (distance m, 0.0, i, j), the distance computed as :func:`_scan` does."""
+    from scipy.spatial import cKDTree
+
+    pos = positions_at(table, np.zeros(n))
+    points = np.column_stack([pos.real, pos.imag])
+    neighbour = cKDTree(points).query(points, k=2)[1]
+    own = np.arange(n)
+    other = np.where(neighbour[:, 0] == own, neighbour[:, 1], neighbour[:, 0])  # duplicates: either order
+    i = int(np.argmin(np.abs(pos - pos[other])))
+    i, j = sorted((i, int(other[i])))
+    return float(np.abs(pos[i] - pos[j])), 0.0, i, j
+
+
+# ---------------------------------------------------------------------------------------------
+# Planning
+
+
+def _plan_each(requests: list[dict]) -> list[Trajectory | CCCPlannerError]:
+    """:func:`ccc_planner.plan` of every request (the float code path; faster than a batch for a few)."""
+    out: list[Trajectory | CCCPlannerError] = []
+    for request in requests:
+        try:
+            out.append(plan(**request))
+        except CCCPlannerError as error:
+            out.append(error)
+    return out
+
+
+def plan_fleet(vehicles: Sequence[FleetVehicle | Mapping], earliest: float = 0.0, latest: float | None = None,
+               desired_time: float | None = None, objective: str = "paper",
+               resolution: float | None = SEPARATION_RESOLUTION, client: object = None) -> FleetPlan:
+    """Paths that make every vehicle arrive at ``T + offset``: the earliest feasible ``T`` in
+    ``[earliest, latest]`` seconds, or ``desired_time`` when feasible, else the feasible time nearest to it
+    (ties: the later one; ``desired_time_met`` and ``note`` say so).
+
+    ``vehicles``: :class:`FleetVehicle` objects or mappings with their fields.  ``objective``: as
+    :func:`ccc_planner.plan`.  ``resolution``: metres the fastest vehicle moves between separation samples
+    (``None``: no separation).  ``client``: a ``distributed.Client`` to search the paths on (as
+    :func:`~ccc_planner.batch.plan_batch`).
+
+    Raises:
+        InvalidInputError: a bad field, naming the vehicle and the field.
+        InfeasibleArrivalError: no feasible time in the window (it carries ``feasible_times``, ``F``
+            without the window).
+        PlanningFailure: a vehicle's reachable length got no path (a bug).
+    """
+    fleet = FleetColumns(vehicles)
+    window = _window(earliest, latest)
+    desired = None if desired_time is None else _finite(desired_time, "desired_time")
+    if not isinstance(objective, str) or objective not in OBJECTIVES:
+        raise InvalidInputError("objective", objective, f"must be one of {', '.join(OBJECTIVES)}")
+    if desired is not None and not window[0] <= desired <= window[1]:
+        raise InvalidInputError("desired_time", desired_time,
+                                f"must lie in the window [earliest, latest] = [{window[0]!r}, {window[1]!r}]")
+    if resolution is not None:
+        resolution = _finite(resolution, "resolution")
+        if resolution <= 0.0:
+            raise InvalidInputError("resolution", resolution, "must be > 0 (or None: no separation)")
+    scalar = client is None and len(fleet.ids) <= SMALL_FLEET
+    sets = _time_sets(fleet, scalar)
+    everywhere = _common(sets)
+    feasible = time_sets.clipped(everywhere, *window)
+    if not feasible:
+        raise InfeasibleArrivalError(everywhere, window, desired)
+    met, note = None, ""
+    if desired is None:
+        arrival = feasible[0][0]
+    else:
+        arrival = time_sets.nearest_time(feasible, desired)
+        met = arrival == desired
+        if not met:
+            note = (f"desired time {desired:.9g} s is not feasible; planned the nearest feasible time "
+                    f"{arrival:.9g} s")
+    arrivals = np.maximum(arrival + fleet.offsets, 0.0)  # T >= -offset: only round-off can go below 0
+    lengths = fleet.speeds * arrivals
+    requests = [{"start": a, "goal": b, "length": length, "r_min": r, "objective": objective}
+                for a, b, length, r in zip(fleet.starts.tolist(), fleet.goals.tolist(), lengths.tolist(),
+                                           fleet.r_mins.tolist())]
+    if scalar:
+        paths = _plan_each(requests)
+    else:
+        from .batch import plan_batch  # here: importing ccc_planner does not pay for the process pools
+
+        paths = plan_batch(requests, client=client)
+    for index, path in enumerate(paths):
+        if isinstance(path, InvalidInputError):  # e.g. a length beyond the supported range
+            label = f"vehicles[{index}]" + ("" if fleet.ids[index] == index else f" (id {fleet.ids[index]!r})")
+            raise InvalidInputError(f"{label}.{path.name}", path.value, f"{path.reason} (at the feasible time "
+                                    f"{arrival!r} s)")
+        if isinstance(path, CCCPlannerError):
+            raise PlanningFailure(f"vehicle {fleet.ids[index]!r}: length {lengths[index]!r} m at the feasible "
+                                  f"time {arrival!r} s got no path ({path})")
+    separation = None
+    if resolution is not None:
+        separation = min_separation(paths, fleet.speeds, arrivals, resolution)
+    extra: dict[str, Any] = {}
+    if separation is not None:
+        distance, i, j, when, step = separation
+        extra = {"min_separation": distance, "separation_pair": (fleet.ids[i], fleet.ids[j]),
+                 "separation_time": when, "separation_time_step": step}
+    return FleetPlan(arrival, feasible, tuple(paths), fleet.ids, tuple(arrivals.tolist()),
+                     tuple(fleet.speeds.tolist()), tuple(fleet.offsets.tolist()), desired, met, note,
+                     window=window, vehicle_times=_as_intervals(sets), **extra)
+
+
+__all__ = ["FleetColumns", "FleetPlan", "FleetVehicle", "InfeasibleArrivalError", "PathTable", "feasible_arrival_times",
+           "min_separation", "path_table", "plan_fleet", "positions_at", "vehicle_time_sets"]
