@@ -10,14 +10,18 @@ find_package(rosidl_default_generators REQUIRED)
 find_package(std_msgs REQUIRED)
 find_package(geometry_msgs REQUIRED)
 find_package(nav_msgs REQUIRED)
+find_package(builtin_interfaces REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/CCCSegment.msg"
   "msg/CCCTrajectory.msg"
+  "msg/FleetVehicle.msg"
   "msg/LengthInterval.msg"
+  "msg/TimeInterval.msg"
   "srv/ComputePath.srv"
   "srv/GetReachableLengths.srv"
-  DEPENDENCIES std_msgs geometry_msgs nav_msgs
+  "srv/PlanFleet.srv"
+  DEPENDENCIES std_msgs geometry_msgs nav_msgs builtin_interfaces
 )
 
 ament_export_dependencies(rosidl_default_runtime)

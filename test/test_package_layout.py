@@ -193,6 +193,31 @@ def test_service_request_and_response_fields(ros_env):
         assert resp[name] == kind, name
 
 
+def test_fleet_interfaces_have_the_documented_fields(ros_env):
+    from ccc_planner_msgs.msg import FleetVehicle, TimeInterval
+    from ccc_planner_msgs.srv import PlanFleet
+
+    assert _fields(FleetVehicle) == {
+        "id": "string", "start": "geometry_msgs/PoseStamped", "goal": "geometry_msgs/PoseStamped",
+        "r_min": "double", "speed": "double", "offset": "double",
+    }
+    assert _fields(TimeInterval) == {"lower": "double", "upper": "double"}
+    assert _fields(PlanFleet.Request) == {
+        "vehicles": "sequence<ccc_planner_msgs/FleetVehicle>", "earliest": "double", "has_latest": "boolean",
+        "latest": "double", "has_desired_time": "boolean", "desired_time": "double", "objective": "string",
+    }
+    response = PlanFleet.Response
+    assert (response.NONE, response.UNKNOWN, response.INVALID_INPUT, response.FRAME_MISMATCH,
+            response.INFEASIBLE_LENGTH, response.INFEASIBLE_TIME) == (0, 1, 2, 3, 4, 5)
+    resp = _fields(response)
+    for name, kind in [("error_code", "uint16"), ("error_msg", "string"), ("departure", "builtin_interfaces/Time"),
+                       ("arrival_time", "double"), ("feasible_times", "sequence<ccc_planner_msgs/TimeInterval>"),
+                       ("ids", "sequence<string>"), ("arrival_times", "sequence<double>"),
+                       ("lengths", "sequence<double>"), ("paths", "sequence<nav_msgs/Path>"),
+                       ("trajectories", "sequence<ccc_planner_msgs/CCCTrajectory>"), ("min_separation", "double")]:
+        assert resp[name] == kind, name
+
+
 @pytest.mark.ros
 def test_trajectory_round_trips_between_two_nodes(ros_env):
     import rclpy

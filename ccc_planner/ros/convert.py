@@ -29,8 +29,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 from builtin_interfaces.msg import Time as TimeMsg
-from ccc_planner_msgs.msg import CCCSegment, CCCTrajectory, LengthInterval
-from ccc_planner_msgs.srv import ComputePath
+from ccc_planner_msgs.msg import CCCSegment, CCCTrajectory, LengthInterval, TimeInterval
+from ccc_planner_msgs.srv import ComputePath, PlanFleet
 from geometry_msgs.msg import Point, PoseStamped, Quaternion
 from geometry_msgs.msg import Pose as PoseMsg
 from nav_msgs.msg import Path
@@ -38,6 +38,7 @@ from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
 from ccc_planner.errors import InvalidInputError, UnreachableLengthError
+from ccc_planner.fleet import InfeasibleArrivalError
 from ccc_planner.geometry import Pose, Segment, Trajectory
 
 if TYPE_CHECKING:
@@ -64,6 +65,8 @@ ERROR_UNKNOWN = ComputePath.Response.UNKNOWN
 ERROR_INVALID_INPUT = ComputePath.Response.INVALID_INPUT
 ERROR_FRAME_MISMATCH = ComputePath.Response.FRAME_MISMATCH
 ERROR_INFEASIBLE_LENGTH = ComputePath.Response.INFEASIBLE_LENGTH
+#: ``~/plan_fleet`` only: no common arrival time in the window.
+ERROR_INFEASIBLE_TIME = PlanFleet.Response.INFEASIBLE_TIME
 
 
 class FrameMismatchError(InvalidInputError):
@@ -71,11 +74,14 @@ class FrameMismatchError(InvalidInputError):
 
 
 def error_code(exc: BaseException | None) -> int:
-    """The service error code (``ComputePath.Response`` constants) for an exception (``None`` = success)."""
+    """The service error code (``ComputePath.Response`` constants, and ``PlanFleet.Response.INFEASIBLE_TIME``)
+    for an exception (``None`` = success)."""
     if exc is None:
         return ERROR_NONE
     if isinstance(exc, FrameMismatchError):
         return ERROR_FRAME_MISMATCH
+    if isinstance(exc, InfeasibleArrivalError):
+        return ERROR_INFEASIBLE_TIME
     if isinstance(exc, UnreachableLengthError):
         return ERROR_INFEASIBLE_LENGTH
     if isinstance(exc, InvalidInputError):
@@ -218,6 +224,11 @@ def positive_finite(value: float, name: str, unit: str) -> float:
 def intervals_to_msg(intervals: Iterable[tuple[float, float]]) -> list[LengthInterval]:
     """LengthInterval messages (metres; ``upper`` = inf when unbounded)."""
     return [LengthInterval(lower=float(lo), upper=float(hi)) for lo, hi in intervals]
+
+
+def time_intervals_to_msg(intervals: Iterable[tuple[float, float]]) -> list[TimeInterval]:
+    """TimeInterval messages (seconds; ``upper`` = inf when unbounded)."""
+    return [TimeInterval(lower=float(lo), upper=float(hi)) for lo, hi in intervals]
 
 
 def _point(xy: Sequence[float]) -> Point:

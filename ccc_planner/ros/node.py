@@ -8,9 +8,9 @@ Outputs (reliable, transient_local, depth 1, so late joiners get the last plan):
     ``path`` (nav_msgs/Path), ``changeover_markers`` (visualization_msgs/MarkerArray),
     ``trajectory`` (ccc_planner_msgs/CCCTrajectory); status on ``/diagnostics`` on every change and
     repeated every ``DIAGNOSTIC_PERIOD`` s (1 Hz).
-Services: ``~/compute_path``, ``~/get_reachable_lengths`` (no topic side effects; queue depth
-``runtime.SERVICE_QUEUE_DEPTH``; run on worker threads beside the topic callbacks, see
-``runtime.GuardedExecutor``).
+Services: ``~/compute_path``, ``~/get_reachable_lengths``, ``~/plan_fleet`` (see ``fleet_service``; no topic
+side effects; queue depth ``runtime.SERVICE_QUEUE_DEPTH``; run on worker threads beside the topic callbacks,
+see ``runtime.GuardedExecutor``).
 
 Time stamps (works under ``use_sim_time``): outputs are stamped with the node clock's *now*; while
 that reads 0 (sim time, no /clock received yet) the newest non-zero stamp of the start/goal inputs
@@ -32,7 +32,7 @@ from typing import Any
 import rclpy
 from builtin_interfaces.msg import Time as TimeMsg
 from ccc_planner_msgs.msg import CCCTrajectory
-from ccc_planner_msgs.srv import ComputePath, GetReachableLengths
+from ccc_planner_msgs.srv import ComputePath, GetReachableLengths, PlanFleet
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from nav_msgs.msg import Path
@@ -48,7 +48,8 @@ from std_msgs.msg import Float64, Header
 from visualization_msgs.msg import MarkerArray
 
 from ccc_planner.errors import InvalidInputError, UnreachableLengthError
-from ccc_planner.ros import convert
+from ccc_planner.fleet import InfeasibleArrivalError
+from ccc_planner.ros import convert, fleet_service
 from ccc_planner.ros.diagnostics import DIAGNOSTIC_NAME, failure_values, make_status, plan_report
 from ccc_planner.ros.parameters import (
     PARAMETERS,
@@ -141,6 +142,8 @@ class CCCPlannerNode(Node):
                             qos_profile=SERVICE_QOS, callback_group=services)
         self.create_service(GetReachableLengths, "~/get_reachable_lengths",
                             self._answered(self._on_get_reachable_lengths), qos_profile=SERVICE_QOS,
+                            callback_group=services)
+        self.create_service(PlanFleet, "~/plan_fleet", self._answered(self._on_plan_fleet), qos_profile=SERVICE_QOS,
                             callback_group=services)
         self._replan_guard = self.create_guard_condition(self._guarded(self._replan))
         self.create_timer(DIAGNOSTIC_PERIOD, self._guarded(self._publish_status))
@@ -424,10 +427,28 @@ class CCCPlannerNode(Node):
             self._fill_error(response, exc)
         return response
 
+    def _on_plan_fleet(self, request: PlanFleet.Request, response: PlanFleet.Response) -> PlanFleet.Response:
+        """Plan a fleet's common arrival (refusals become error_code / error_msg; see ``fleet_service``)."""
+        fleet_service.reset_response(response)
+        cfg = self.config
+        try:
+            fleet = fleet_service.fleet_request(request, cfg)
+            stamp = self._output_stamp(*(v.start.header.stamp for v in request.vehicles))
+            if stamp is None:
+                raise NoTimeSourceError(
+                    "no time source: the clock reads 0 (no /clock yet) and the vehicles' start poses carry no stamp"
+                )
+            fleet_service.fill_plan_fleet(fleet, response, cfg, stamp)
+        except PLANNING_ERRORS as exc:
+            self._fill_error(response, exc)
+        return response
+
     def _fill_error(self, response: Any, exc: Exception) -> None:
         response.error_code = convert.error_code(exc)
         response.error_msg = convert.error_text(exc)
-        if isinstance(exc, UnreachableLengthError):
+        if isinstance(exc, InfeasibleArrivalError):
+            response.feasible_times = convert.time_intervals_to_msg(exc.feasible_times)
+        elif isinstance(exc, UnreachableLengthError):
             response.reachable = convert.intervals_to_msg(exc.reachable)
         if response.error_code != convert.ERROR_UNKNOWN:
             self.get_logger().info(f"request refused: {response.error_msg}")
