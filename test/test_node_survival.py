@@ -132,6 +132,9 @@ def test_bad_clock_messages_after_remote_use_sim_time_do_not_kill_the_node(ros: 
     finally:
         status = node.stop()
     assert status == 0, node.text()
+    log = node.text()  # a refused /clock is a bad message, named in one warning, not a bug with a traceback
+    assert f"refused a message on {node.ns}/clock: Seconds value must not be negative" in log, log
+    assert "Traceback" not in log, log
 
 
 def _call_many(ros: RosEnv, name: str, requests: list[ComputePath.Request], clients: int,

@@ -20,7 +20,9 @@ from rclpy.executors import ConditionReachedException, ShutdownException, Single
 from rclpy.impl.rcutils_logger import RcutilsLogger
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.service import Service
+from rclpy.subscription import Subscription
 from rclpy.task import Task
+from rosgraph_msgs.msg import Clock
 
 #: Requests a service queues before the middleware drops the oldest (rclpy's default is 10).
 SERVICE_QUEUE_DEPTH = 1000
@@ -43,6 +45,10 @@ class UnexpectedErrors:
         self._logger = logger
         self._seen: dict[tuple[str, str, int], int] = {}
         self._lock = threading.Lock()  # service requests report from worker threads
+
+    def refused(self, topic: str, exc: BaseException) -> None:
+        """Log a message on ``topic`` that rclpy itself refused (one warning line, no traceback)."""
+        self._logger.warning(f"refused a message on {topic}: {exc}")
 
     def report(self, where: str, exc: BaseException) -> None:
         """Log ``exc``, raised in ``where`` (a callback or service name)."""
@@ -89,7 +95,7 @@ class GuardedExecutor(SingleThreadedExecutor):
         except (TimeoutException, ShutdownException, ConditionReachedException):
             return
         if not isinstance(entity, Service):
-            self._run(handler)
+            self._run(handler, entity)
             return
         with self._submitted_lock:
             queued = handler in self._submitted
@@ -108,11 +114,17 @@ class GuardedExecutor(SingleThreadedExecutor):
                 self._submitted.discard(handler)
             self._worker_done.set()
 
-    def _run(self, handler: Task) -> None:
+    def _run(self, handler: Task, entity: object = None) -> None:
         try:
             handler()
             if handler.exception() is not None:
                 raise handler.exception()
+        except ValueError as exc:
+            if isinstance(entity, Subscription) and entity.msg_type is Clock:  # rclpy's time source refused it
+                if self.context.ok():  # (e.g. sec = -1): a bad message, not a bug
+                    self._errors.refused(entity.topic_name, exc)
+            elif self.context.ok():
+                self._errors.report("a callback", exc)
         except Exception as exc:  # noqa: BLE001 - any callback's error: logged with its traceback, never fatal
             if self.context.ok():
                 self._errors.report("a callback", exc)
