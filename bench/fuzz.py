@@ -178,15 +178,21 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--only", type=int, default=None, help="run only case INDEX and print it in full")
     ap.add_argument("--show", type=int, default=3, help="failures printed in full per group")
     ap.add_argument("--out", type=Path, default=DEFAULT_OUT)
-    ap.add_argument("--cli-lines", type=int, default=0, metavar="N",
-                    help="instead: N good and N hostile lines through ccc-plan path --batch (fuzz_cli_lines)")
+    ap.add_argument("--cli-lines", type=int, default=5000, metavar="N",
+                    help="then N good and N hostile lines through ccc-plan path --batch (fuzz_cli_lines; default "
+                         "%(default)s, 0: none; with --n 0 only these)")
     args = ap.parse_args(argv)
-    if args.cli_lines:
+    status = run_core(args) if args.n else 0
+    if args.cli_lines and args.only is None:
         problems = fuzz_cli_lines(args.cli_lines, args.seed)
         print(f"ccc-plan hostile lines: {args.cli_lines} good + {args.cli_lines} hostile, {len(problems)} problems")
         print("\n".join(problems[: args.show * 10]))
-        return 1 if problems else 0
+        status = status or (1 if problems else 0)
+    return status
 
+
+def run_core(args: argparse.Namespace) -> int:
+    """The core campaign of ``args.n`` cases; returns 0 when every case behaved."""
     if args.only is not None:
         rec = run_one((args.seed, args.only, args.smoothest_fraction))
         print(json.dumps(rec, indent=2))
