@@ -34,8 +34,8 @@ import numpy as np
 
 from .errors import CCCPlannerError, InvalidInputError, PlanningFailure, UnreachableLengthError
 from .geometry import TWO_PI, Trajectory
-from .reachability import ACCEPT_TOL, _intervals_and_pieces, length_intervals
-from .solver import MemberChoice, _as_desired, _validate, build_choices, choose_paths, plan, problem_scale
+from .reachability import ACCEPT_TOL, intervals_and_pieces_unchecked, length_intervals
+from .solver import MemberChoice, build_choices, choose_paths, plan, problem_scale, validated_query, with_desired_length
 
 BatchResult = Trajectory | CCCPlannerError
 #: Queries solved together: every query is solved independently of the others, so this only trades numpy
@@ -74,7 +74,7 @@ def _parse(request: Mapping) -> tuple:
     missing = [key for key in ("start", "goal", "length") if key not in request]
     if missing:
         raise InvalidInputError("request", dict(request), f"missing {', '.join(missing)}")
-    return _validate(request["start"], request["goal"], request["length"], request.get("r_min", 1.0),
+    return validated_query(request["start"], request["goal"], request["length"], request.get("r_min", 1.0),
                      request.get("objective", "paper"))
 
 
@@ -150,7 +150,7 @@ def _solve_here(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_mi
     """Paper-objective results of N validated queries (metres, radians): paths (or, with ``build=False``,
     the :class:`MemberChoice` of queries whose path is a plain family member) and errors."""
     results: list[BatchResult | MemberChoice | None] = [None] * len(lengths)
-    reach, pieces = _intervals_and_pieces(starts, goals, r_mins)  # validated by _parse
+    reach, pieces = intervals_and_pieces_unchecked(starts, goals, r_mins)  # validated by _parse
     inside, targets = _contained_and_snapped(reach, lengths, r_mins)
     for j in np.flatnonzero(~inside).tolist():
         intervals = length_intervals(float(reach.l_m[j]), float(reach.l1[j]), float(reach.l2[j]),
@@ -163,7 +163,7 @@ def _solve_here(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_mi
         for j, path in zip(part.tolist(), paths):
             length = float(lengths[j])
             if isinstance(path, Trajectory):
-                results[j] = _as_desired(path, length)
+                results[j] = with_desired_length(path, length)
             elif path is None:
                 scale = problem_scale(tuple(starts[j]), tuple(goals[j]), length, float(r_mins[j]))
                 results[j] = PlanningFailure(

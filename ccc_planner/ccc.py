@@ -43,11 +43,19 @@ from functools import cached_property
 
 import numpy as np
 
-from .geometry import ANGLE_SNAP, TWO_PI, Pose, Segment, Trajectory, normal_gap, turning_center
+from .geometry import TWO_PI, Pose, Segment, Trajectory, normal_gap, turning_center
+from .tolerances import (
+    ANGLE_SNAP,
+    CENTRE_DISTANCE_TOL,
+    CIRCLE_LIMIT_TOL,
+    COS_K_ZERO,
+    CURVATURE_SLACK,
+    TOUCH_TOL,
+)
 
 HALF_PI = 0.5 * math.pi
-#: |cos k| below this (k within ~10 ulps of +-pi/2) is taken as exactly 0: a straight middle.
-COS_K_ZERO = 4e-15
+#: Terminal-radius signs (r1, r3) of the four families of the paper's strategies (both searches' order).
+SIGN_PAIRS = ((1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0))
 
 
 def wrap_k(k: np.ndarray | float) -> np.ndarray:
@@ -180,15 +188,15 @@ def family_geometry(start: np.ndarray, goal: np.ndarray, r1: np.ndarray, r3: np.
     c_bar = 0.5 * dist
     scale = np.maximum(np.abs(r1), np.abs(r3))
     # d(o1,o3) = |r3 - r1| within round-off is the Circle-Circle limit: b_bar = 0.
-    cc_limit = np.abs(c_bar - a_bar) <= 1e-13 * np.maximum(scale, c_bar)
-    exists = (dist > 1e-12 * np.maximum(scale, 1.0)) & ((c_bar > a_bar) | cc_limit)
+    cc_limit = np.abs(c_bar - a_bar) <= CIRCLE_LIMIT_TOL * np.maximum(scale, c_bar)
+    exists = (dist > CENTRE_DISTANCE_TOL * np.maximum(scale, 1.0)) & ((c_bar > a_bar) | cc_limit)
     c_bar = np.where(cc_limit, np.maximum(c_bar, a_bar), c_bar)
     b_bar = np.where(cc_limit, 0.0, np.sqrt(np.maximum(c_bar * c_bar - a_bar * a_bar, 0.0)))
     safe = np.where(dist > 0, dist, 1.0)
     nx, ny = np.where(dist > 0, dx / safe, 1.0), np.where(dist > 0, dy / safe, 0.0)
     psi = np.where(r1 != r3, -np.sign(r1 - r3), -np.sign(r1))
     abs_r1, abs_r3 = np.abs(r1), np.abs(r3)
-    touch = 1e-12 * (1.0 + abs_r1 + abs_r3 + c_bar)
+    touch = TOUCH_TOL * (1.0 + abs_r1 + abs_r3 + c_bar)
     return FamilyGeometry(ax, ay, alpha, bx, by, beta, r1, r3, o1x, o1y, o3x, o3y, nx, ny,
                           a_bar, b_bar, c_bar, psi, cos_alpha, sin_alpha, cos_beta, sin_beta,
                           abs_r1, abs_r3, np.sign(r1), np.sign(r3), psi * b_bar, touch, exists)
@@ -503,42 +511,42 @@ def member_path(row: tuple, r_min: float, desired_length: float) -> Trajectory:
     query, and this was a fifth of its time."""
     (ax, ay, alpha, bx, by, beta, r1, r3, o1x, o1y, o3x, o3y,
      k, c1x, c1y, c2x, c2y, theta1, theta2, kappa2, phi1, phi2, phi3, len1, len2, len3) = row
-    start, goal = _new_tuple(Pose, (ax, ay, alpha)), _new_tuple(Pose, (bx, by, beta))
+    start, goal = fast_tuple(Pose, (ax, ay, alpha)), fast_tuple(Pose, (bx, by, beta))
     # an arc whose turn angle is below the snap (1e-10 rad) is a straight to within 1e-10 of its length
     r2 = math.inf if kappa2 == 0.0 or phi2 == 0.0 else 1.0 / kappa2
-    if r_min * (1 - 1e-9) < abs(r2) < r_min:
+    if r_min * (1 - CURVATURE_SLACK) < abs(r2) < r_min:
         r2 = math.copysign(r_min, r2)  # on the curvature limit |r2| = r_min by construction
-    p1 = _new_tuple(Pose, (c1x, c1y, theta1))
-    p2 = _new_tuple(Pose, (c2x, c2y, theta2))
+    p1 = fast_tuple(Pose, (c1x, c1y, theta1))
+    p2 = fast_tuple(Pose, (c2x, c2y, theta2))
     pieces: list[Segment] = []
     letters: list[str] = []
     curvatures: list[float] = []
     if len1 > 0.0:
-        pieces.append(_new_tuple(Segment, (r1, (o1x, o1y), start, p1, phi1, len1)))
+        pieces.append(fast_tuple(Segment, (r1, (o1x, o1y), start, p1, phi1, len1)))
         letters.append("L" if r1 > 0 else "R")
         curvatures.append(1.0 / r1)
     if len2 > 0.0:
         if math.isinf(r2):
-            pieces.append(_new_tuple(Segment, (None, None, p1, _new_tuple(Pose, (c2x, c2y, theta1)), 0.0, len2)))
+            pieces.append(fast_tuple(Segment, (None, None, p1, fast_tuple(Pose, (c2x, c2y, theta1)), 0.0, len2)))
             letters.append("S")
             curvatures.append(0.0)
         else:
-            pieces.append(_new_tuple(Segment, (r2, turning_center(p1, r2), p1, p2, phi2, len2)))
+            pieces.append(fast_tuple(Segment, (r2, turning_center(p1, r2), p1, p2, phi2, len2)))
             letters.append("L" if r2 > 0 else "R")
             curvatures.append(1.0 / r2)
     if len3 > 0.0:
-        pieces.append(_new_tuple(Segment, (r3, (o3x, o3y), p2, goal, phi3, len3)))
+        pieces.append(fast_tuple(Segment, (r3, (o3x, o3y), p2, goal, phi3, len3)))
         letters.append("L" if r3 > 0 else "R")
         curvatures.append(1.0 / r3)
     changeovers = tuple((seg.start.x, seg.start.y) for seg, before, after in
                         zip(pieces[1:], curvatures, curvatures[1:]) if after != before)
     total = math.fsum([seg.length for seg in pieces])
-    return _new_tuple(Trajectory, ("".join(letters), tuple(pieces), start, goal, total, desired_length, r_min,
+    return fast_tuple(Trajectory, ("".join(letters), tuple(pieces), start, goal, total, desired_length, r_min,
                                    r1, r2, r3, k, changeovers))
 
 
 #: ``tuple.__new__``: a named tuple from a tuple, without the Python frame of its ``__new__``.
-_new_tuple = tuple.__new__
+fast_tuple = tuple.__new__
 
 
 def assemble(pieces: list[Segment], start: Pose, goal: Pose, desired_length: float, r_min: float,

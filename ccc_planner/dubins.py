@@ -23,7 +23,7 @@ are invariant under translation. Degenerate cases are handled on purpose:
 ``scale`` is ``max(r_min, |b - a|)`` in metres throughout.
 
 Public API: ``DubinsPath``, ``dubins_candidates``, ``shortest_path`` (scalar) and
-``candidate_segment_lengths``, ``shortest_lengths``, ``shortest_words``
+``candidate_segment_lengths``, ``shortest_lengths`` (with ``return_words``: the words)
 (vectorised, pure numpy, same formulas as the scalar version).
 """
 
@@ -38,7 +38,6 @@ import numpy as np
 
 from .errors import InvalidInputError
 from .geometry import (
-    ANGLE_SNAP,
     MAX_UNREDUCED_HEADING,
     TWO_PI,
     Pose,
@@ -55,17 +54,12 @@ from .geometry import (
     turning_center,
     unsigned_angle,
 )
+from .tolerances import ANGLE_SNAP, EXIST_SLACK, LENGTH_SNAP, TIE_TOL
 
 #: The six Dubins words, in the order used for tie-breaking and word indices.
 WORDS: tuple[str, ...] = ("LSL", "RSR", "LSR", "RSL", "LRL", "RLR")
 #: Candidate names of the vectorised API (both CCC solutions of each word).
 CANDIDATE_NAMES: tuple[str, ...] = ("LSL", "RSR", "LSR", "RSL", "LRL_short", "LRL_long", "RLR_short", "RLR_long")
-#: Lengths (relative to scale) below this are exact zeros (coincident circle centres, null straights).
-LENGTH_SNAP = 1e-12
-#: Relative slack on the tangency conditions D >= 2 r (inner tangents) and D <= 4 r (CCC).
-EXIST_SLACK = 1e-12
-#: Candidates within this (relative to scale) of the minimum tie; the first in ``WORDS`` order wins.
-TIE_TOL = 1e-12
 
 _TURN_SIGN = {"L": 1.0, "R": -1.0}
 
@@ -332,7 +326,9 @@ def _float_array(value: object, name: str) -> np.ndarray:
     return raw.astype(float, copy=False)
 
 
-def _validated_arrays(starts: object, goals: object, r_min: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def validated_arrays(starts: object, goals: object, r_min: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``starts``, ``goals`` as (N, 3) float arrays (x m, y m, heading rad) and ``r_min`` as (N,) metres, checked
+    (shapes, finite, r_min > 0; headings beyond 1e4 rad reduced exactly); raises :class:`InvalidInputError`."""
     arrays = []
     for name, value in (("starts", starts), ("goals", goals)):
         arr = _float_array(value, name)
@@ -469,24 +465,25 @@ def candidate_segment_lengths(starts: object, goals: object, r_min: object) -> n
     Axis 0 follows ``CANDIDATE_NAMES``; axis 1 is (first arc, middle piece, last arc).
     ``starts`` and ``goals`` are ``(N, 3)`` arrays of poses; ``r_min`` a scalar or ``(N,)`` (metres).
     """
-    return _candidate_pieces(*_validated_arrays(starts, goals, r_min))
+    return candidate_pieces_np(*validated_arrays(starts, goals, r_min))
 
 
-def _scale_np(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
+def scale_np(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """The Dubins scale ``max(r_min, |b - a|)`` (metres) of N validated pairs (rows as ``validated_arrays``)."""
     return np.maximum(r, np.hypot(q[:, 0] - p[:, 0], q[:, 1] - p[:, 1]))
 
 
-def _candidate_pieces(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """``candidate_segment_lengths`` for validated arrays."""
+def candidate_pieces_np(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """``candidate_segment_lengths`` for validated arrays (:func:`validated_arrays`): pieces (8, 3, N), metres."""
     local = _LocalPairs.of(p, q)
-    scale = _scale_np(p, q, r)
+    scale = scale_np(p, q, r)
     n = r.shape[0]
     parts = [_csc_np(WORDS[0:2], local, r, scale), _csc_np(WORDS[2:4], local, r, scale),
              _ccc_np(WORDS[4:6], local, r, scale).reshape(4, 3, n)]  # LSL RSR | LSR RSL | LRL RLR x short, long
     return np.concatenate(parts, axis=0)
 
 
-def _pick_shortest(totals: np.ndarray, scale: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def pick_shortest(totals: np.ndarray, scale: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Index into ``CANDIDATE_NAMES`` of the shortest candidate (first within the tie tolerance) and its length."""
     finite = np.where(np.isnan(totals), np.inf, totals)
     best = finite.min(axis=0)
@@ -510,10 +507,10 @@ def shortest_lengths(starts: object, goals: object, r_min: object, return_words:
         r_min: turning radius in metres, scalar or ``(N,)``.
         return_words: also return the ``(N,)`` int array of word indices into ``WORDS``.
     """
-    p, q, r = _validated_arrays(starts, goals, r_min)
-    parts = [_pick_shortest(_candidate_pieces(p[i:i + SHORTEST_CHUNK], q[i:i + SHORTEST_CHUNK],
+    p, q, r = validated_arrays(starts, goals, r_min)
+    parts = [pick_shortest(candidate_pieces_np(p[i:i + SHORTEST_CHUNK], q[i:i + SHORTEST_CHUNK],
                                               r[i:i + SHORTEST_CHUNK]).sum(axis=1),
-                            _scale_np(p[i:i + SHORTEST_CHUNK], q[i:i + SHORTEST_CHUNK], r[i:i + SHORTEST_CHUNK]))
+                            scale_np(p[i:i + SHORTEST_CHUNK], q[i:i + SHORTEST_CHUNK], r[i:i + SHORTEST_CHUNK]))
              for i in range(0, max(len(r), 1), SHORTEST_CHUNK)]
     index, best = (parts[0] if len(parts) == 1 else
                    (np.concatenate([x for x, _ in parts]), np.concatenate([y for _, y in parts])))
@@ -522,6 +519,3 @@ def shortest_lengths(starts: object, goals: object, r_min: object, return_words:
     return best
 
 
-def shortest_words(starts: object, goals: object, r_min: object) -> np.ndarray:
-    """Word indices into ``WORDS`` of the Dubins shortest paths of ``N`` pairs (vectorised)."""
-    return shortest_lengths(starts, goals, r_min, return_words=True)[1]

@@ -22,10 +22,15 @@ from typing import NamedTuple
 import numpy as np
 
 from .errors import InvalidInputError
+from .tolerances import (
+    ANGLE_SNAP,
+    COINCIDENT_TOL,
+    IDENTICAL_POSE_PREFILTER_FACTOR,
+    IDENTICAL_POSE_TOL,
+    TWO_ULPS,
+)
 
 TWO_PI = 2.0 * math.pi
-#: Computed arc angles (radians) this close to 0 or 2*pi are taken as 0.
-ANGLE_SNAP = 1e-10
 
 
 class Pose(NamedTuple):
@@ -88,6 +93,44 @@ def heading_on_circle(center: tuple[float, float], signed_radius: float, point: 
     dx = (point[0] - center[0]) / signed_radius
     dy = (point[1] - center[1]) / signed_radius
     return math.atan2(dx, -dy)
+
+
+def coincident(start: Pose, goal: Pose, r_min: float) -> bool:
+    """Start and goal coincide to within ``COINCIDENT_TOL`` (position in metres and r_min x heading, relative to
+    max(1, 2 pi r_min)): the reachability class "coincident", set {l_m} u [2 pi r_min, inf) (Chen et al.)."""
+    tol = COINCIDENT_TOL * max(1.0, TWO_PI * r_min)
+    turn = abs((goal.theta - start.theta + math.pi) % TWO_PI - math.pi)
+    return math.hypot(goal.x - start.x, goal.y - start.y) <= tol and turn * r_min <= tol
+
+
+def coincident_np(starts: np.ndarray, goals: np.ndarray, r_mins: np.ndarray) -> np.ndarray:
+    """:func:`coincident` of N pairs: ``starts``, ``goals`` (N, 3) rows (x m, y m, heading rad), ``r_mins`` (N,) m.
+
+    Closer than that, a nearly empty Dubins word (e.g. a 1e-10 m arc fixing a 1e-10 rad heading) is round-off,
+    not a path that makes lengths below a full loop reachable.
+    """
+    tol = COINCIDENT_TOL * np.maximum(1.0, TWO_PI * r_mins)
+    dist = np.hypot(goals[:, 0] - starts[:, 0], goals[:, 1] - starts[:, 1])
+    turn = np.abs(np.remainder(goals[:, 2] - starts[:, 2] + math.pi, TWO_PI) - math.pi)
+    return (dist <= tol) & (turn * r_mins <= tol)
+
+
+def identical_poses(start: Pose, goal: Pose, r_min: float) -> bool:
+    """Start and goal the same pose to round-off (``IDENTICAL_POSE_TOL``: position relative to max(1, r_min) m,
+    heading in radians): the solver builds the coincident paths directly (see ``tolerances``)."""
+    scale = max(1.0, r_min)
+    dth = math.remainder(goal.theta - start.theta, TWO_PI)
+    return math.dist(start[:2], goal[:2]) <= IDENTICAL_POSE_TOL * scale and abs(dth) <= IDENTICAL_POSE_TOL
+
+
+def identical_poses_np(starts: np.ndarray, goals: np.ndarray, r_mins: np.ndarray) -> np.ndarray:
+    """Indices of the pairs (rows as in :func:`coincident_np`) that :func:`identical_poses` may accept: a vectorised
+    superset, ``IDENTICAL_POSE_PREFILTER_FACTOR`` wider (the heading difference here loses up to an ulp of
+    headings of 2 pi n); :func:`identical_poses` decides."""
+    wide = IDENTICAL_POSE_PREFILTER_FACTOR * IDENTICAL_POSE_TOL
+    near = (np.abs(goals[:, :2] - starts[:, :2]).max(axis=1) <= wide * np.maximum(1.0, r_mins))
+    turn = np.abs(np.remainder(goals[:, 2] - starts[:, 2] + math.pi, TWO_PI) - math.pi)
+    return np.flatnonzero(near & (turn <= wide + TWO_ULPS * np.abs(goals[:, 2] - starts[:, 2])))
 
 
 #: Types refused where a number is expected: text (``"20"`` would convert) and booleans (``True`` would be 1).

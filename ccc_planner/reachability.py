@@ -44,14 +44,13 @@ import numpy as np
 
 from .dubins import (
     CANDIDATE_NAMES,
-    TIE_TOL,
     DubinsPath,
-    _candidate_pieces,
-    _pick_shortest,
-    _scale_np,
-    _validated_arrays,
     candidate_pieces,
+    candidate_pieces_np,
     paths_of_pieces,
+    pick_shortest,
+    scale_np,
+    validated_arrays,
 )
 from .geometry import (
     MAX_LENGTH_RATIO,
@@ -61,14 +60,19 @@ from .geometry import (
     Pose,
     as_pose,
     check_supported,
-    nonnegative_finite,
+    coincident,
+    coincident_np,
     positive_finite,
 )
+from .tolerances import (
+    ACCEPT_TOL,
+    ARTEFACT_TOL,
+    EMPTY_MIDDLE_TOL,
+    GE_TOL,
+    SAME_PATH_TOL,
+    TIE_TOL,
+)
 
-#: Relative tolerance of the ``>=`` tests in the definitions of O1-O5.
-GE_TOL = 1e-12
-#: A length this close (relative to max(1, length, r_min)) to the reachable set is accepted as reachable.
-ACCEPT_TOL = 1e-9
 SET_NAMES: tuple[str, ...] = ("O1", "O2", "O3", "O4", "O5")
 #: Class codes of the vectorised API.
 CLASS_NAMES: tuple[str, ...] = ("coincident", "CCC", "O", "Oc")
@@ -128,8 +132,6 @@ class Reachability:
         }
 
 
-#: Pieces this much shorter than the scale (relative) are absent when comparing paths.
-SAME_PATH_TOL = 1e-9
 
 
 def reachable_lengths(start: Pose, goal: Pose, r_min: float = 1.0) -> Reachability:
@@ -149,7 +151,7 @@ def reachable_lengths(start: Pose, goal: Pose, r_min: float = 1.0) -> Reachabili
     start, goal = as_pose(start, "start"), as_pose(goal, "goal")
     r_min = positive_finite(r_min, "r_min")
     check_supported(start, goal, r_min)
-    return _reachable_lengths(start, goal, r_min)[0]
+    return reachable_lengths_and_candidates(start, goal, r_min)[0]
 
 
 #: Pairs whose reachable sets are kept (least recently used out): a node replanning one start and goal for
@@ -157,7 +159,8 @@ def reachable_lengths(start: Pose, goal: Pose, r_min: float = 1.0) -> Reachabili
 REACHABILITY_CACHE_SIZE = 64
 
 
-def _reachable_lengths(start: Pose, goal: Pose, r_min: float) -> tuple[Reachability, tuple[DubinsPath, ...]]:
+def reachable_lengths_and_candidates(start: Pose, goal: Pose, r_min: float
+                                     ) -> tuple[Reachability, tuple[DubinsPath, ...]]:
     """:func:`reachable_lengths` of validated input, with the Dubins candidates it was computed from.
 
     Cached per exact input (signs of zeros included: ``-0.0 == 0.0`` but may round differently)."""
@@ -226,7 +229,7 @@ def _classify(start: Pose, goal: Pose, r: float, existing: Sequence[tuple[int, t
               ) -> _Classification:
     """The class, sets O1-O5 and Chen's l1, l2 of one pair (metres) from the piece lengths of its Dubins
     candidates (``existing``: (index into ``CANDIDATE_NAMES``, pieces) of the words that exist): the steps
-    of the vectorised :func:`_intervals_and_pieces` on Python floats (a numpy call costs more than a float
+    of the vectorised :func:`intervals_and_pieces_unchecked` on Python floats (a numpy call costs more than a float
     operation many times over; one pair took ~0.25 ms there).  A missing word has no pieces (``nan``)."""
     nan = math.nan
     pieces = [(nan, nan, nan)] * len(CANDIDATE_NAMES)
@@ -246,11 +249,11 @@ def _classify(start: Pose, goal: Pose, r: float, existing: Sequence[tuple[int, t
     sets = (_ge(as_csc[0] / r, math.pi), _ge(as_csc[2] / r, math.pi), _ge(as_csc[1], 4.0 * r),
             _ge(_centre_distance(start, goal, -r), 4.0 * r), _ge(_centre_distance(start, goal, r), 4.0 * r))
     sets = tuple(held and csc for held in sets)
-    coincident = _nearly_coincident(start, goal, r)
+    at_start = coincident(start, goal, r)
     in_o = any(sets)
-    in_oc = csc and not in_o and not coincident
-    class_code = 0 if coincident else (1 if not csc else (2 if in_o else 3))
-    if not (in_oc or coincident):
+    in_oc = csc and not in_o and not at_start
+    class_code = 0 if at_start else (1 if not csc else (2 if in_o else 3))
+    if not (in_oc or at_start):
         return _Classification(nan, nan, False, class_code, sets, index)
     compressed = [_compressed(i, p, eps) for i, p in enumerate(pieces)]
     short_rows, long_rows = (_LRL_SHORT, _RLR_SHORT), (_LRL_SHORT + 1, _RLR_SHORT + 1)
@@ -270,7 +273,7 @@ def _classify(start: Pose, goal: Pose, r: float, existing: Sequence[tuple[int, t
     others = [totals[j] for j in range(4) if not (totals[j] != totals[j] or j == index or duplicate[j])]
     others += [totals[j] for j in long_rows if not (totals[j] != totals[j] or duplicate[j])]
     l2 = min([l_m + TWO_PI * r, *others])
-    if coincident:
+    if at_start:
         l1, l2 = l_m, TWO_PI * r
     return _Classification(l1, l2, l1 < l2, class_code, sets, index)
 
@@ -289,13 +292,6 @@ def _centre_distance(p: Pose, q: Pose, signed_radius: float) -> float:
     dx = (q.x - p.x) - signed_radius * (math.sin(q.theta) - math.sin(p.theta))
     dy = (q.y - p.y) + signed_radius * (math.cos(q.theta) - math.cos(p.theta))
     return math.hypot(dx, dy)
-
-
-def _nearly_coincident(p: Pose, q: Pose, r: float) -> bool:
-    """A = B to within ``COINCIDENT_TOL`` (see :func:`_nearly_coincident_np`)."""
-    tol = COINCIDENT_TOL * max(1.0, TWO_PI * r)
-    turn = abs((q.theta - p.theta + math.pi) % TWO_PI - math.pi)
-    return math.hypot(q.x - p.x, q.y - p.y) <= tol and turn * r <= tol
 
 
 def _compressed(index: int, pieces: tuple[float, float, float], eps: float
@@ -363,16 +359,6 @@ def snap_length(intervals: tuple[tuple[float, float], ...], length: float) -> fl
         if abs(nearest - length) < gap:
             best, gap = nearest, abs(nearest - length)
     return best
-
-
-def reachable_length_intervals(start: Pose, goal: Pose, r_min: float = 1.0) -> tuple[tuple[float, float], ...]:
-    """Shorthand for ``reachable_lengths(start, goal, r_min).intervals`` (metres)."""
-    return reachable_lengths(start, goal, r_min).intervals
-
-
-def is_reachable(start: Pose, goal: Pose, length: float, r_min: float = 1.0, tol: float = ACCEPT_TOL) -> bool:
-    """Whether a path of ``length`` metres exists from ``start`` to ``goal``."""
-    return reachable_lengths(start, goal, r_min).contains(nonnegative_finite(length, "length"), tol)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -445,9 +431,9 @@ def reachable_intervals_and_pieces(starts: object, goals: object, r_min: object 
     from (:func:`ccc_planner.dubins.candidate_segment_lengths` of the same pairs), for callers that need both.
     Raises :class:`InvalidInputError` for bad input, or a pair outside the supported range (as
     :func:`reachable_lengths`: :func:`ccc_planner.geometry.check_supported`)."""
-    p, q, r = _validated_arrays(starts, goals, r_min)
+    p, q, r = validated_arrays(starts, goals, r_min)
     _check_supported_rows(p, q, r)
-    return _intervals_and_pieces(p, q, r)
+    return intervals_and_pieces_unchecked(p, q, r)
 
 
 def _check_supported_rows(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> None:
@@ -464,13 +450,14 @@ def _check_supported_rows(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> None:
         check_supported(Pose(*p[i].tolist()), Pose(*q[i].tolist()), float(r[i]))
 
 
-def _intervals_and_pieces(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> tuple[ReachableIntervals, np.ndarray]:
+def intervals_and_pieces_unchecked(p: np.ndarray, q: np.ndarray, r: np.ndarray
+                                   ) -> tuple[ReachableIntervals, np.ndarray]:
     """:func:`reachable_intervals_and_pieces` of validated (N, 3), (N, 3), (N,) float arrays."""
     n = p.shape[0]
-    pieces = _candidate_pieces(p, q, r)
+    pieces = candidate_pieces_np(p, q, r)
     totals = pieces.sum(axis=1)
-    scale = _scale_np(p, q, r)
-    index, l_m = _pick_shortest(totals, scale)
+    scale = scale_np(p, q, r)
+    index, l_m = pick_shortest(totals, scale)
     index = _prefer_csc_over_artefact(pieces, totals, index, l_m, r, scale)
     best = pieces[index, :, np.arange(n)]  # (N, 3)
     path_scale = np.maximum.reduce([np.ones(n), r, l_m])
@@ -487,7 +474,7 @@ def _intervals_and_pieces(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> tuple[
         ],
         axis=1,
     ) & csc[:, None]
-    coincident = _nearly_coincident_np(p, q, r)
+    coincident = coincident_np(p, q, r)
     in_o = sets.any(axis=1)
     in_oc = csc & ~in_o & ~coincident
     class_code = np.where(coincident, 0, np.where(~csc, 1, np.where(in_o, 2, 3)))
@@ -527,27 +514,7 @@ def _intervals_and_pieces(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> tuple[
     return ReachableIntervals(l_m, l1, l2, has_gap, class_code, sets, index), pieces
 
 
-#: A short CCC word's middle arc this short (relative to max(1, r_min, l_m)) is empty: the pair is within
-#: that of "goal on the start's circle", whose set (the gap) it keeps; 10x the same-path tolerance because
-#: perturbations of that size decide between a short arc and a near-full loop of the last arc.
-EMPTY_MIDDLE_TOL = 1e-8
 
-#: Poses this close (position in metres and r_min x heading, relative to max(1, 2 pi r_min)) are coincident:
-#: half the planner's length tolerance for every length of the upper interval [2 pi r_min, inf).
-COINCIDENT_TOL = 5e-10
-
-
-def _nearly_coincident_np(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """A = B to within ``COINCIDENT_TOL``: the set is {l_m} u [2 pi r_min, inf) with l_m ~ 0.
-
-    Closer than that, a nearly empty Dubins word (e.g. a 1e-10 m arc fixing a
-    1e-10 rad heading) is round-off, not a path that makes lengths below a full
-    loop reachable.
-    """
-    tol = COINCIDENT_TOL * np.maximum(1.0, TWO_PI * r)
-    dist = np.hypot(q[:, 0] - p[:, 0], q[:, 1] - p[:, 1])
-    turn = np.abs(np.remainder(q[:, 2] - p[:, 2] + math.pi, TWO_PI) - math.pi)
-    return (dist <= tol) & (turn * r <= tol)
 
 
 def _two_arc_as_csc(best: np.ndarray, index: np.ndarray, r: np.ndarray, eps: np.ndarray):
@@ -564,8 +531,6 @@ def _two_arc_as_csc(best: np.ndarray, index: np.ndarray, r: np.ndarray, eps: np.
     return np.where(two_arc[:, None], shifted, best), two_arc
 
 
-#: A "shortest" CCC word this close (relative to scale) to a CSC word, with a middle arc under pi r_min, is round-off.
-ARTEFACT_TOL = 1e-9
 
 
 def _prefer_csc_over_artefact(pieces, totals, index, l_m, r, scale) -> np.ndarray:

@@ -7,7 +7,7 @@ into arrays of arc length ``s`` (metres from the start), position ``x, y``
 * ``s`` holds every multiple of ``step`` below the path length, every segment
   boundary (so both changeover points) exactly once, and the exact end
   ``s = traj.length``; consecutive samples are at most ``step`` apart (up to a
-  round-off of ``SNAP * step``: a grid point that close to a boundary is
+  round-off of ``SAMPLE_SNAP * step``: a grid point that close to a boundary is
   merged into the boundary) and more than ``MERGE_GAP`` of the path's scale
   apart (closer samples are merged, the later kept: a boundary over a grid
   point, the end over a boundary; the gap then grows by at most that much);
@@ -36,14 +36,10 @@ import numpy as np
 
 from .errors import InvalidInputError
 from .geometry import TWO_PI, Segment, Trajectory, positive_finite
+from .tolerances import MERGE_GAP, SAMPLE_SNAP
 
 #: At most this many samples are produced; a finer step raises InvalidInputError.
 MAX_SAMPLES = 1_000_000
-#: Grid points within ``SNAP * step`` of a segment boundary are merged into it.
-SNAP = 1e-9
-#: Samples closer than this (relative to the path's scale max(1, |AB|, length, r_min); at most half the step)
-#: are merged, the later kept (a boundary over a grid point, the end over both): no near-duplicate poses.
-MERGE_GAP = 1e-9
 
 
 @dataclass(frozen=True)
@@ -116,13 +112,13 @@ def _validated_step(traj: Trajectory, step: object) -> float:
 def _local_grid(lo: float, hi: float, step: float) -> np.ndarray:
     """Distances (metres, from ``lo``) of the global grid points ``n * step`` in ``[lo, hi)``.
 
-    Includes 0 (the boundary ``lo``); grid points within ``SNAP * step`` of ``lo``
+    Includes 0 (the boundary ``lo``); grid points within ``SAMPLE_SNAP * step`` of ``lo``
     or ``hi`` are dropped (merged into the boundary).
     """
     first = math.ceil(lo / step)
     last_index = math.floor(hi / step)
     grid = step * np.arange(first, last_index + 1, dtype=float)
-    keep = (grid > lo + SNAP * step) & (grid < hi - SNAP * step)
+    keep = (grid > lo + SAMPLE_SNAP * step) & (grid < hi - SAMPLE_SNAP * step)
     return np.concatenate(([0.0], grid[keep] - lo))
 
 

@@ -24,34 +24,33 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-from .ccc import COS_K_ZERO, HALF_PI, _new_tuple
-from .geometry import ANGLE_SNAP, TWO_PI, Pose, normal_gap
+from .ccc import HALF_PI, SIGN_PAIRS, fast_tuple
+from .geometry import TWO_PI, Pose, normal_gap
+from .tolerances import (
+    ANGLE_SNAP,
+    BRACKET_FLOOR,
+    CENTRE_DISTANCE_TOL,
+    CHANGEOVER_TOL,
+    CIRCLE_LIMIT_TOL,
+    COS_K_ZERO,
+    CURVATURE_LIMIT_SLACK,
+    CURVATURE_SLACK,
+    HEADING_TOL_FLOOR,
+    KEY_DECIMALS,
+    LOOP_MARGIN,
+    PRECISE_FRACTION,
+    ROOT_TOL_FRACTION,
+    TOUCH_TOL,
+    TWO_ULPS,
+)
 
 __all__ = ["CHANGEOVER_TOL", "KEY_DECIMALS", "PRECISE_FRACTION", "ROOT_TOL_FRACTION", "SIGN_PAIRS", "Family",
            "Member", "best_member", "consistency_error", "evaluate", "family", "family_search", "is_candidate",
            "is_changeover", "is_well_formed", "paper_key", "path_row"]
 
-#: Terminal-radius signs (r1, r3) of the four families of the paper's strategies (both searches' order).
-SIGN_PAIRS = ((1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0))
 #: The straight-line limits k (radians), in ``ccc.POLES`` order (ties go to the first).
 POLES = (-HALF_PI, HALF_PI, 1.5 * math.pi)
-#: An end arc angle this close to 0 or 2 pi (radians) may snap to 0 inside its interval: its loop flag counts.
-LOOP_MARGIN = 1e-6
 _PI_3 = math.pi / 3
-#: Curvatures (1/m) within this fraction of the larger of two are the same in the objectives (both searches'):
-#: a join between them is no changeover (two arcs of one radius to a few ulps, which round-off alone tells apart).
-CHANGEOVER_TOL = 1e-9
-#: The root-finders stop where the length is within this fraction of the length tolerance ``ftol`` of the target
-#: (1e-13 of the problem's scale for ``solver.LENGTH_TOL``): regula falsi converges superlinearly, so the paths'
-#: lengths come out at round-off for about one more step, while members are still accepted within ``ftol``.
-ROOT_TOL_FRACTION = 1e-3
-#: Candidates whose length is within this fraction of ``ftol`` of the target (1e-12 of the problem's scale) rank
-#: before the others, whatever their objective: a member at an end of a piece of l(k) within ``ftol`` of the
-#: target (e.g. the Dubins path for l_m + 1e-12) is a path of the length only to that tolerance.
-PRECISE_FRACTION = 1e-2
-#: Decimals (of 1/m and m) the objectives compare peak curvature, curvature jump and radius to: members equal
-#: to that are ties, broken by family and k, whichever search found them.
-KEY_DECIMALS = 9
 _KEY_SCALE = 10.0**KEY_DECIMALS
 _TOP = TWO_PI - ANGLE_SNAP
 _atan2, _asin, _hypot = math.atan2, math.asin, math.hypot
@@ -143,8 +142,8 @@ def family(start: Pose, goal: Pose, r1: float, r3: float) -> Family:
     a_bar = 0.5 * abs(r3 - r1)
     c_bar = 0.5 * dist
     scale = max(abs(r1), abs(r3))
-    cc_limit = abs(c_bar - a_bar) <= 1e-13 * max(scale, c_bar)
-    exists = (dist > 1e-12 * max(scale, 1.0)) and (c_bar > a_bar or cc_limit)
+    cc_limit = abs(c_bar - a_bar) <= CIRCLE_LIMIT_TOL * max(scale, c_bar)
+    exists = (dist > CENTRE_DISTANCE_TOL * max(scale, 1.0)) and (c_bar > a_bar or cc_limit)
     if cc_limit:  # the Circle-Circle limit: b_bar = 0 (not sqrt of round-off, which swings it to ~1e-8)
         c_bar, b_bar = max(c_bar, a_bar), 0.0
     else:
@@ -154,7 +153,7 @@ def family(start: Pose, goal: Pose, r1: float, r3: float) -> Family:
     abs_r1, abs_r3 = abs(r1), abs(r3)
     return Family(ax, ay, alpha, bx, by, beta, r1, r3, o1x, o1y, o3x, o3y, nx, ny, a_bar, b_bar, c_bar, psi,
                   cos_alpha, sin_alpha, cos_beta, sin_beta, abs_r1, abs_r3, _sign(r1), _sign(r3), psi * b_bar,
-                  1e-12 * (1.0 + abs_r1 + abs_r3 + c_bar), exists,
+                  TOUCH_TOL * (1.0 + abs_r1 + abs_r3 + c_bar), exists,
                   nx * cos_alpha + ny * sin_alpha, ny * cos_alpha - nx * sin_alpha,
                   nx * cos_beta + ny * sin_beta, ny * cos_beta - nx * sin_beta)
 
@@ -293,14 +292,14 @@ def is_candidate(f: Family, m: Member, target: float, r_min: float, ftol: float)
     """Length within ``ftol`` of ``target`` (metres) and |r2| >= r_min (``solver._keep_good``, but for
     :func:`is_well_formed`, which only the best candidates need)."""
     return (abs(m.length - target) <= ftol and f.exists and math.isfinite(m.length)
-            and abs(m.kappa2) * r_min <= 1.0 + 1e-9)
+            and abs(m.kappa2) * r_min <= 1.0 + CURVATURE_SLACK)
 
 
 def is_well_formed(f: Family, m: Member, ftol: float) -> bool:
     """The member's pieces really meet at its joins, to 1/10 of the length tolerance ``ftol`` (metres) and
     of the heading tolerance that implies (``solver._well_formed``)."""
     position, heading = consistency_error(f, m)
-    return position <= 0.1 * ftol and heading <= max(1e-10, 0.1 * ftol / max(f.abs_r1, f.abs_r3))
+    return position <= 0.1 * ftol and heading <= max(HEADING_TOL_FLOOR, 0.1 * ftol / max(f.abs_r1, f.abs_r3))
 
 
 def _wrap_k(k: float) -> float:
@@ -369,7 +368,7 @@ def _intervals(f: Family, target: float, r_min: float, fixed: list[float]) -> li
     the cut points, only those that end such a piece, and the loop flags of ``solver._loop_flags``)."""
     pts = _cut_points(f, r_min, fixed)
     r1, psi, cb, ab = f.r1, f.psi, f.c_bar, f.a_bar
-    limit = 1.0 + 1e-12
+    limit = 1.0 + CURVATURE_LIMIT_SLACK
     at: list = [None] * len(pts)  # (length, phi1, phi3, an angle near 0 or 2 pi) at the cut points needed
     out = []
     for i, (lo, hi) in enumerate(zip(pts, pts[1:])):
@@ -400,7 +399,7 @@ def _intervals(f: Family, target: float, r_min: float, fixed: list[float]) -> li
             pole, side = (HALF_PI, 1.0) if not d2 < d1 else (_THREE_HALF_PI, -1.0)
         else:
             pole, side = (-HALF_PI, -1.0) if not d2 < d0 else (_THREE_HALF_PI, -1.0)
-        out.append(_new_tuple(_Interval, (pole, side, lo - pole, hi - pole, len_lo - target, len_hi - target,
+        out.append(fast_tuple(_Interval, (pole, side, lo - pole, hi - pole, len_lo - target, len_hi - target,
                                           loop1, loop3)))
     return out
 
@@ -446,7 +445,7 @@ def _regula_falsi(f: Family, iv: _Interval, a: float, b: float, fa: float, fb: f
         offset = math.copysign(math.sqrt(abs(c)), c) if square else c
         parts = _arcs_near(f, iv, offset)
         fc = parts[11] - target
-        if abs(fc) <= rtol or abs(b - a) <= max(4e-16 * abs(c), 1e-300):
+        if abs(fc) <= rtol or abs(b - a) <= max(TWO_ULPS * abs(c), BRACKET_FLOOR):
             break
         if (fc > 0.0) != (fb > 0.0) or fc != fc:  # the root lies between b and c
             a, fa = b, fb

@@ -36,13 +36,14 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Sequence
-from typing import NamedTuple
+from typing import NamedTuple, cast
 
 import numpy as np
 
 from . import scalar
 from .ccc import (
     HALF_PI,
+    SIGN_PAIRS,
     FamilyGeometry,
     FamilyMember,
     assemble,
@@ -68,24 +69,34 @@ from .geometry import (
     arc_segment,
     as_pose,
     check_supported,
+    identical_poses,
+    identical_poses_np,
     nonnegative_finite,
     positive_finite,
 )
 from .reachability import (
     Reachability,
-    _reachable_lengths,
     reachable_intervals_of,
+    reachable_lengths_and_candidates,
     snap_length,
     uncached_reachable_lengths,
 )
-from .scalar import (
+from .scalar import is_changeover
+from .tolerances import (
+    BRACKET_FLOOR,
     CHANGEOVER_TOL,
+    CURVATURE_LIMIT_SLACK,
+    CURVATURE_SLACK,
+    HEADING_TOL_FLOOR,
     KEY_DECIMALS,
+    LENGTH_TOL,
     LOOP_MARGIN,
     PRECISE_FRACTION,
+    RADIUS_BRACKET_TOL,
+    RADIUS_DEPTH_TOL,
+    RADIUS_PROBE_STEP,
     ROOT_TOL_FRACTION,
-    SIGN_PAIRS,
-    is_changeover,
+    TWO_ULPS,
 )
 
 OBJECTIVES = ("paper", "smoothest")
@@ -97,8 +108,6 @@ GRID_POINTS = 8
 FINE_GRID_POINTS = 768
 #: Sub-brackets each sign change of l(k) - L is cut into before root-finding (hidden root pairs).
 SUBDIVISIONS = 4
-#: Relative length tolerance of the returned paths (the tests ask for 1e-9).
-LENGTH_TOL = 1e-10
 
 
 def problem_scale(start: Pose, goal: Pose, length: float, r_min: float) -> float:
@@ -106,7 +115,8 @@ def problem_scale(start: Pose, goal: Pose, length: float, r_min: float) -> float
     return max(1.0, math.dist(start[:2], goal[:2]), length, r_min)
 
 
-def _validate(start: object, goal: object, length: object, r_min: object, objective: str) -> tuple:
+def validated_query(start: object, goal: object, length: object, r_min: object, objective: str
+                    ) -> tuple[Pose, Pose, float, float]:
     """Validated ``(start, goal, length, r_min)`` (:func:`ccc_planner.geometry.as_pose` and friends, and the
     planner's supported range, :func:`ccc_planner.geometry.check_supported`)."""
     a = as_pose(start, "start")
@@ -167,7 +177,7 @@ def _well_formed(m: FamilyMember, g: FamilyGeometry, ftol: np.ndarray) -> np.nda
     and of the heading tolerance that implies on the terminal circles (radians)."""
     position, heading = consistency_error(g, m)
     radius = np.maximum(g.abs_r1, g.abs_r3)
-    return (position <= 0.1 * ftol) & (heading <= np.maximum(1e-10, 0.1 * ftol / radius))
+    return (position <= 0.1 * ftol) & (heading <= np.maximum(HEADING_TOL_FLOOR, 0.1 * ftol / radius))
 
 
 def _approach_pole(g: FamilyGeometry, pole, off_lo, off_hi, loop1, loop3, target, pole_at_hi):
@@ -210,7 +220,7 @@ def _regula_falsi(g: FamilyGeometry, pole, a, b, fa, fb, loop1, loop3, target, f
         offset = np.where(square, np.copysign(np.sqrt(np.abs(c)), c), c)
         m = evaluate(g, pole, loop1, loop3, offset)
         fc = m.length - target
-        collapsed = np.abs(b - a) <= np.maximum(4e-16 * np.abs(c), 1e-300)
+        collapsed = np.abs(b - a) <= np.maximum(TWO_ULPS * np.abs(c), BRACKET_FLOOR)
         done = done | (np.abs(fc) <= ROOT_TOL_FRACTION * ftol) | collapsed
         if done.all():
             break
@@ -273,7 +283,7 @@ def _interior_fractions(parts: int) -> np.ndarray:
 
 
 class Solutions(NamedTuple):
-    """Members found by :func:`solve_families`: family index, k = pole + offset (radians), loop flags."""
+    """Members found by :func:`_solve_families`: family index, k = pole + offset (radians), loop flags."""
 
     family: np.ndarray
     pole: np.ndarray
@@ -286,27 +296,21 @@ class Solutions(NamedTuple):
         return Solutions(*(np.concatenate([p[i] for p in parts]) for i in range(5)))
 
 
-def solve_families(g: FamilyGeometry, target: np.ndarray, r_min: np.ndarray, ftol: np.ndarray,
-                   grid: int = GRID_POINTS, near_poles: bool = False) -> Solutions:
-    """All members of families ``g`` (1-D, F of them) with length ``target`` (metres).
+def _solve_families(g: FamilyGeometry, target: np.ndarray, r_min: np.ndarray, ftol: np.ndarray,
+                    grid: int = GRID_POINTS, near_poles: bool = False) -> tuple[Solutions, FamilyMember]:
+    """All members of families ``g`` (1-D, F of them) with length ``target`` (metres), and those members
+    evaluated (the very values ``evaluate(g.take(s.family), s.pole, s.loop1, s.loop3, s.offset)`` gives).
 
     ``target``, ``r_min``, ``ftol`` broadcast against the F families.  ``grid``
     uniform cut points, plus with ``near_poles`` geometric ones towards k = +-pi/2.
     """
-    return _solve_families(g, target, r_min, ftol, grid, near_poles)[0]
-
-
-def _solve_families(g: FamilyGeometry, target: np.ndarray, r_min: np.ndarray, ftol: np.ndarray,
-                    grid: int = GRID_POINTS, near_poles: bool = False) -> tuple[Solutions, FamilyMember]:
-    """:func:`solve_families` and the members it found, evaluated (the very values
-    ``evaluate(g.take(s.family), s.pole, s.loop1, s.loop3, s.offset)`` gives)."""
     target, r_min, ftol = (_broadcast_float(v, g.r1.shape) for v in (target, r_min, ftol))
     pts = _cut_points(g, r_min, grid, near_poles)
     lo, hi = pts[:, :-1], pts[:, 1:]
     gg = g.expanded()
     tgt, rm, tol = target[:, None], r_min[:, None], ftol[:, None]
     mid = 0.5 * (lo + hi)
-    ok = (hi - lo > 0) & (middle_curvature(gg, mid) * rm <= 1.0 + 1e-12)
+    ok = (hi - lo > 0) & (middle_curvature(gg, mid) * rm <= 1.0 + CURVATURE_LIMIT_SLACK)
     pole = nearest_pole(mid)
     off_lo, off_hi = lo - pole, hi - pole  # exactly 0 at a straight-line limit
     length, phi1, phi3 = member_lengths(gg, pts)
@@ -369,7 +373,7 @@ def _keep_good(sub: FamilyGeometry, fam, pole, off, loop1, loop3, target, r_min,
     there are none), with their evaluated members (``m``: the candidates evaluated already, if so)."""
     if m is None:
         m = evaluate(sub, pole, loop1, loop3, off)
-    good = (np.abs(m.length - target) <= ftol) & _valid(m, sub, r_min, 1e-9) & _well_formed(m, sub, ftol)
+    good = (np.abs(m.length - target) <= ftol) & _valid(m, sub, r_min, CURVATURE_SLACK) & _well_formed(m, sub, ftol)
     if not good.any():
         return None
     m = FamilyMember(*(_at_mask(getattr(m, f), good) for f in m.__dataclass_fields__))
@@ -392,9 +396,11 @@ def _families(start: Pose, goal: Pose, r1: Sequence[float], r3: Sequence[float])
     return family_geometry(s, e, np.asarray(r1, dtype=float), np.asarray(r3, dtype=float))
 
 
-def _family_paths(start: Pose, goal: Pose, length: float, r_min: float, r1: Sequence[float],
-                  r3: Sequence[float], grid: int = GRID_POINTS) -> list[Trajectory]:
-    """Valid paths of length ``length`` in the families (r1[i], r3[i]); grids above the default add near-pole cuts."""
+def family_paths(start: Pose, goal: Pose, length: float, r_min: float, r1: Sequence[float],
+                 r3: Sequence[float], grid: int = GRID_POINTS) -> list[Trajectory]:
+    """Every valid member path of length ``length`` (metres) in the families (r1[i], r3[i]) (signed terminal radii,
+    metres; the paper's k-parametrised CCC family of each, Section 3): the solver's own family search, ``grid``
+    uniform cut points (above ``GRID_POINTS`` also near-pole cuts).  ``start``, ``goal``: validated poses."""
     g = _families(start, goal, r1, r3)
     ftol = LENGTH_TOL * problem_scale(start, goal, length, r_min)
     found, m = _solve_families(g, length, r_min, ftol, grid, near_poles=grid >= FINE_GRID_POINTS)
@@ -462,7 +468,7 @@ def _wide_loop_paths(start: Pose, goal: Pose, length: float, r_min: float) -> li
     paths = []
     for p in dubins_candidates(start, goal, r_min):
         radius = (length - p.length) / TWO_PI
-        if radius >= r_min * (1.0 - 1e-12):
+        if radius >= r_min * (1.0 - CURVATURE_LIMIT_SLACK):
             paths += _loops_at_ends(p.to_trajectory(length), max(radius, r_min), length)
     return paths
 
@@ -493,20 +499,6 @@ class _LazyPoses:
         if pose is None:
             pose = self._poses[i] = Pose(*self._rows[i])
         return pose
-
-
-def _maybe_coincident(starts: np.ndarray, goals: np.ndarray, r_mins: np.ndarray) -> np.ndarray:
-    """Indices of the queries that :func:`_is_coincident` may accept: a vectorised superset, with
-    tolerances 1000x wider (the heading difference here loses up to an ulp of headings of 2 pi n)."""
-    near = (np.abs(goals[:, :2] - starts[:, :2]).max(axis=1) <= 1e-9 * np.maximum(1.0, r_mins))
-    turn = np.abs(np.remainder(goals[:, 2] - starts[:, 2] + math.pi, TWO_PI) - math.pi)
-    return np.flatnonzero(near & (turn <= 1e-9 + 4e-16 * np.abs(goals[:, 2] - starts[:, 2])))
-
-
-def _is_coincident(start: Pose, goal: Pose, r_min: float) -> bool:
-    scale = max(1.0, r_min)
-    dth = math.remainder(goal.theta - start.theta, TWO_PI)
-    return math.dist(start[:2], goal[:2]) <= 1e-12 * scale and abs(dth) <= 1e-12
 
 
 def _dedupe(paths: list[Trajectory]) -> list[Trajectory]:
@@ -559,13 +551,14 @@ def _checked_reachability(start: Pose, goal: Pose, length: float, r_min: float
     length when ``length`` lies within the acceptance tolerance outside the set), and the Dubins
     candidates the set was computed from (so the solve does not compute them again); raises
     :class:`UnreachableLengthError` outside the set."""
-    reach, candidates = _reachable_lengths(start, goal, r_min)
+    reach, candidates = reachable_lengths_and_candidates(start, goal, r_min)
     if not reach.contains(length):
         raise UnreachableLengthError(length, reach.intervals)
     return reach, snap_length(reach.intervals, length), candidates
 
 
-def _as_desired(path: Trajectory, desired_length: float) -> Trajectory:
+def with_desired_length(path: Trajectory, desired_length: float) -> Trajectory:
+    """``path`` with ``desired_length`` (metres) as the asked-for length (the same object if it already is)."""
     return path if path.desired_length == desired_length else path._replace(desired_length=desired_length)
 
 
@@ -665,22 +658,16 @@ def _dubins_length_match(starts, goals, lengths, r_mins, scale, pieces: np.ndarr
     return near | looped
 
 
-def solve_queries(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_mins: np.ndarray,
-                  pieces: np.ndarray | None = None, candidates: Sequence[Sequence[DubinsPath]] | None = None
-                  ) -> list[Trajectory | None]:
-    """Paper-objective paths for N validated, reachable queries (``None`` where none found).
+def choose_paths(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_mins: np.ndarray,
+                 pieces: np.ndarray | None = None, candidates: Sequence[Sequence[DubinsPath]] | None = None,
+                 build: bool = True) -> list[Trajectory | MemberChoice | None]:
+    """Paper-objective paths for N validated, reachable queries (``None`` where none found); with
+    ``build=False`` a query whose best path is a plain family member gets its :class:`MemberChoice` instead
+    (for :func:`build_choices`), the other queries their paths.
 
     ``pieces`` (8, 3, N) and ``candidates`` (N lists): the Dubins candidates of the queries
     (``candidate_segment_lengths`` / ``dubins_candidates``) if the caller has computed them already.
     """
-    return choose_paths(starts, goals, lengths, r_mins, pieces, candidates)  # type: ignore[return-value]
-
-
-def choose_paths(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_mins: np.ndarray,
-                 pieces: np.ndarray | None = None, candidates: Sequence[Sequence[DubinsPath]] | None = None,
-                 build: bool = True) -> list[Trajectory | MemberChoice | None]:
-    """:func:`solve_queries`; with ``build=False`` a query whose best path is a plain family member
-    gets its :class:`MemberChoice` instead (for :func:`build_choices`), the other queries their paths."""
     n = len(lengths)
     out: list[Trajectory | MemberChoice | None] = [None] * n
     # the queries as Python floats once (indexing numpy rows one at a time costs more than the checks)
@@ -688,8 +675,8 @@ def choose_paths(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_m
     length_list, r_list = lengths.tolist(), r_mins.tolist()
     poses_a, poses_b = _LazyPoses(start_rows), _LazyPoses(goal_rows)
     coincident = set()
-    for i in _maybe_coincident(starts, goals, r_mins).tolist():  # the exact test on the few candidates
-        if _is_coincident(poses_a[i], poses_b[i], r_list[i]):
+    for i in identical_poses_np(starts, goals, r_mins).tolist():  # the exact test on the few candidates
+        if identical_poses(poses_a[i], poses_b[i], r_list[i]):
             coincident.add(i)
             out[i] = min(_coincident_paths(poses_a[i], length_list[i], r_list[i]), key=_paper_key)
     todo = np.array([i for i in range(n) if i not in coincident], dtype=int) if coincident else np.arange(n)
@@ -740,13 +727,13 @@ def _largest_radius_paths(start: Pose, goal: Pose, length: float, r_min: float) 
 
 
 def _paper_candidates(start: Pose, goal: Pose, length: float, r_min: float) -> list[Trajectory]:
-    if _is_coincident(start, goal, r_min):
+    if identical_poses(start, goal, r_min):
         return _coincident_paths(start, length, r_min)
     r1 = [s1 * r_min for s1, _ in SIGN_PAIRS]
     r3 = [s3 * r_min for _, s3 in SIGN_PAIRS]
-    paths = _dubins_paths(start, goal, length, r_min) + _family_paths(start, goal, length, r_min, r1, r3)
+    paths = _dubins_paths(start, goal, length, r_min) + family_paths(start, goal, length, r_min, r1, r3)
     if not paths:
-        paths = _family_paths(start, goal, length, r_min, r1, r3, grid=FINE_GRID_POINTS)
+        paths = family_paths(start, goal, length, r_min, r1, r3, grid=FINE_GRID_POINTS)
     if not paths:
         paths = (_varied_radius_paths(start, goal, length, r_min) or _wide_loop_paths(start, goal, length, r_min)
                  or _nearly_coincident_paths(start, goal, length, r_min)
@@ -768,7 +755,7 @@ def _varied_radius_paths(start: Pose, goal: Pose, length: float, r_min: float, c
             for m3 in radii:
                 r1.append(s1 * m1)
                 r3.append(s3 * m3)
-    return _family_paths(start, goal, length, r_min, r1, r3, grid=24)
+    return family_paths(start, goal, length, r_min, r1, r3, grid=24)
 
 
 def _reachable_margin(start: Pose, goal: Pose, length: float, radius: float) -> float:
@@ -783,11 +770,6 @@ def _reachable_margin(start: Pose, goal: Pose, length: float, radius: float) -> 
     return -outside
 
 
-#: :func:`largest_radius` stops when the length lies this close (relative to the problem's scale) to an end of
-#: the set: a tenth of the 1e-12 length precision, so the Dubins path at that end is a path of the length.
-RADIUS_DEPTH_TOL = 1e-13
-#: ... or when its bracket of radii is this narrow (relative): a few ulps.
-RADIUS_BRACKET_TOL = 1e-15
 #: :func:`largest_radius` looks no further than this times the problem's scale (a straight at the straight's
 #: length is reachable with any radius; far beyond the scale the pair would count as coincident).
 LARGEST_RADIUS_FACTOR = 1e6
@@ -808,7 +790,8 @@ def largest_radius(start: Pose, goal: Pose, length: float, r_min: float) -> floa
     if f_lo < 0.0:
         return None
     scale = problem_scale(start, goal, length, r_min)
-    if f_lo <= RADIUS_DEPTH_TOL * scale and _reachable_margin(start, goal, length, r_min * (1.0 + 1e-6)) < 0.0:
+    probe = r_min * (1.0 + RADIUS_PROBE_STEP)
+    if f_lo <= RADIUS_DEPTH_TOL * scale and _reachable_margin(start, goal, length, probe) < 0.0:
         return r_min  # at an end of the set (l_m, l1, l2) that moves past the length as the radius grows
     hi, f_hi = lo, f_lo
     while True:  # bracket the change: double until the length is no longer reachable
@@ -845,7 +828,7 @@ def _smoothest_path(start: Pose, goal: Pose, length: float, r_min: float, radius
     """The path of ``length`` metres with the largest smallest radius (``None`` where the search fails):
     for minimum radius ``radius`` (default :func:`largest_radius`), the Dubins path of that length (the length
     is at an end of the set) or else the paper-objective path; its ``r_min`` the caller's."""
-    if _reachable_lengths(start, goal, r_min)[0].reachability_class == "coincident":
+    if reachable_lengths_and_candidates(start, goal, r_min)[0].reachability_class == "coincident":
         return None  # one full loop of radius length / 2 pi (or the empty path): the coincident candidates
     if radius is None:
         radius = largest_radius(start, goal, length, r_min)
@@ -874,12 +857,13 @@ def _ends_at(path: Trajectory, goal: Pose, length: float, r_min: float) -> bool:
     scale = problem_scale(path.start, goal, length, r_min)
     end = path.segments[-1].end if path.segments else path.start
     return (abs(path.length - length) <= LENGTH_TOL * scale and math.dist(end[:2], goal[:2]) <= 0.1 * LENGTH_TOL * scale
-            and abs(math.remainder(end[2] - goal[2], TWO_PI)) <= max(1e-10, 0.1 * LENGTH_TOL * scale / r_min))
+            and abs(math.remainder(end[2] - goal[2], TWO_PI))
+            <= max(HEADING_TOL_FLOOR, 0.1 * LENGTH_TOL * scale / r_min))
 
 
 def _smoothest_candidates(start: Pose, goal: Pose, length: float, r_min: float) -> list[Trajectory]:
     paths = _paper_candidates(start, goal, length, r_min)
-    if _is_coincident(start, goal, r_min):
+    if identical_poses(start, goal, r_min):
         return paths
     best = _smoothest_path(start, goal, length, r_min)
     paths += [] if best is None else [best]
@@ -905,7 +889,7 @@ def _refine_smoothest(start: Pose, goal: Pose, length: float, r_min: float, best
             for f3 in (1 - step, 1.0, 1 + step):
                 trial_r1.append(s1 * max(r_min, m1 * f1))
                 trial_r3.append(s3 * max(r_min, m3 * f3))
-        cand = _family_paths(start, goal, length, r_min, trial_r1, trial_r3, grid=24)
+        cand = family_paths(start, goal, length, r_min, trial_r1, trial_r3, grid=24)
         found += cand
         if cand:
             top = min(cand + [current], key=_smooth_key)
@@ -919,10 +903,10 @@ def _refine_smoothest(start: Pose, goal: Pose, length: float, r_min: float, best
 
 def _solve_one(start: Pose, goal: Pose, length: float, r_min: float, candidates: Sequence[DubinsPath]
                ) -> Trajectory | None:
-    """:func:`solve_queries` of one validated, reachable query: the first search on floats
+    """:func:`choose_paths` of one validated, reachable query: the first search on floats
     (:mod:`.scalar`, the same steps without numpy's per-call cost), the rest (finer grids, varied
     radii) vectorised where that search finds nothing.  ``candidates``: its Dubins candidates."""
-    if _is_coincident(start, goal, r_min):
+    if identical_poses(start, goal, r_min):
         return min(_coincident_paths(start, length, r_min), key=_paper_key)
     ftol = LENGTH_TOL * problem_scale(start, goal, length, r_min)
     best = scalar.best_member(start, goal, length, r_min, ftol, _fixed_cut_list(GRID_POINTS),
@@ -931,8 +915,9 @@ def _solve_one(start: Pose, goal: Pose, length: float, r_min: float, candidates:
     path = _paper_choice(start, goal, length, r_min, family_best, candidates)
     if path is not None:
         return path
-    return solve_queries(np.array([start]), np.array([goal]), np.array([length]), np.array([r_min]), None,
-                         [candidates])[0]
+    path = choose_paths(np.array([start]), np.array([goal]), np.array([length]), np.array([r_min]), None,
+                        [candidates])[0]
+    return cast(Trajectory | None, path)  # built (build=True): never a MemberChoice
 
 
 @functools.lru_cache(maxsize=8)
@@ -957,7 +942,7 @@ def plan_all(start: object, goal: object, length: float, r_min: float = 1.0,
     :class:`UnreachableLengthError` outside the reachable set,
     :class:`InvalidInputError` on bad input.
     """
-    a, b, L, r = _validate(start, goal, length, r_min, objective)
+    a, b, L, r = validated_query(start, goal, length, r_min, objective)
     target = _checked_reachability(a, b, L, r)[1]
     if objective == "paper":
         paths = sorted(_paper_candidates(a, b, target, r), key=_paper_key)  # stable: keeps search order on ties
@@ -965,7 +950,7 @@ def plan_all(start: object, goal: object, length: float, r_min: float = 1.0,
         paths = sorted(_smoothest_candidates(a, b, target, r), key=_smooth_key)
     if not paths:
         raise PlanningFailure(f"no CCC path of length {L!r} found from {a} to {b} (r_min {r}) although reachable")
-    return [_as_desired(p, L) for p in paths]
+    return [with_desired_length(p, L) for p in paths]
 
 
 def plan(start: object, goal: object, length: float, r_min: float = 1.0, objective: str = "paper") -> Trajectory:
@@ -984,7 +969,7 @@ def plan(start: object, goal: object, length: float, r_min: float = 1.0, objecti
 def plan_with_reachability(start: object, goal: object, length: float, r_min: float = 1.0,
                            objective: str = "paper") -> tuple[Trajectory, Reachability]:
     """:func:`plan`, and the reachable-length set the length was checked against (computed once)."""
-    a, b, L, r = _validate(start, goal, length, r_min, objective)
+    a, b, L, r = validated_query(start, goal, length, r_min, objective)
     reach, target, candidates = _checked_reachability(a, b, L, r)
     if objective == "paper":
         best = _solve_one(a, b, target, r, candidates)
@@ -994,8 +979,8 @@ def plan_with_reachability(start: object, goal: object, length: float, r_min: fl
             best = min(_smoothest_candidates(a, b, target, r), key=_smooth_key, default=None)
     if best is None:
         raise PlanningFailure(f"no CCC path of length {L!r} found from {a} to {b} (r_min {r}) although reachable")
-    return _as_desired(best, L), reach
+    return with_desired_length(best, L), reach
 
 
-__all__ = ["OBJECTIVES", "MemberChoice", "build_choices", "choose_paths", "largest_radius", "member_keys", "plan",
-           "plan_all", "plan_with_reachability", "problem_scale", "solve_families", "solve_queries"]
+__all__ = ["OBJECTIVES", "MemberChoice", "build_choices", "choose_paths", "family_paths", "largest_radius",
+           "member_keys", "plan", "plan_all", "plan_with_reachability", "problem_scale"]

@@ -66,7 +66,8 @@ def qos(reliability: QosReliability, durability: QosDurability, depth: int = 10)
 
 def test_typestore_registers_the_interface_package_with_ros_hashes() -> None:
     defs = ccc_msg_definitions()
-    assert set(defs) == {f"ccc_planner_msgs/msg/{n}" for n in ("CCCSegment", "CCCTrajectory", "LengthInterval")}
+    assert set(defs) == {f"ccc_planner_msgs/msg/{n}" for n in (
+        "CCCSegment", "CCCTrajectory", "FleetVehicle", "LengthInterval", "TimeInterval")}
     store = typestore()
     for name in defs:
         assert name in store.types

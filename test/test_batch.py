@@ -19,7 +19,7 @@ from validator import assert_valid_path
 from ccc_planner import batch
 from ccc_planner.batch import plan_batch
 from ccc_planner.errors import InvalidInputError, PlanningFailure, UnreachableLengthError
-from ccc_planner.geometry import Pose, Trajectory
+from ccc_planner.geometry import Pose, Trajectory, coincident, coincident_np, identical_poses, identical_poses_np
 from ccc_planner.reachability import (
     intervals_contain,
     length_intervals,
@@ -27,7 +27,6 @@ from ccc_planner.reachability import (
     reachable_lengths,
     snap_length,
 )
-from ccc_planner.solver import _is_coincident, _maybe_coincident
 
 
 def _requests() -> list[dict]:
@@ -116,7 +115,7 @@ LENGTH_MODES = ("l_m", "l_m_m", "l_m_p", "interior", "l1_m", "l1", "l1_p", "gap"
 def test_vectorised_length_checks_are_the_scalar_ones(kind, u):
     """The batch's vectorised reachable-length test and snapping give exactly what ``length_intervals``,
     ``intervals_contain`` and ``snap_length`` give, at every boundary of the set (within and beyond the
-    acceptance tolerance); its coincidence prefilter keeps every pair ``_is_coincident`` accepts."""
+    acceptance tolerance); its coincidence prefilter keeps every pair ``identical_poses`` accepts."""
     start, goal, r = PAIR_KINDS[kind](list(u))
     reach = reachable_lengths(start, goal, r)
     lengths = [pick_length(reach, mode, u[7]) for mode in LENGTH_MODES]
@@ -131,8 +130,8 @@ def test_vectorised_length_checks_are_the_scalar_ones(kind, u):
         assert bool(inside[j]) == intervals_contain(intervals, length, r), (length, intervals)
         if inside[j]:
             assert float(targets[j]) == snap_length(intervals, length), (length, intervals)
-    if _is_coincident(Pose(*start), Pose(*goal), r):
-        assert _maybe_coincident(starts[:1], goals[:1], r_mins[:1]).tolist() == [0]
+    if identical_poses(Pose(*start), Pose(*goal), r):
+        assert identical_poses_np(starts[:1], goals[:1], r_mins[:1]).tolist() == [0]
 
 
 @pytest.mark.parametrize(("turns", "offset"), [(0, 0.0), (0, 3e-13), (1, -9e-13), (-3, 3e-13), (1000, 0.0),
@@ -140,6 +139,21 @@ def test_vectorised_length_checks_are_the_scalar_ones(kind, u):
 def test_coincidence_prefilter_keeps_coincident_pairs(turns, offset):
     start = Pose(2.5, -1.0, 0.3)
     goal = Pose(2.5 + offset, -1.0, 0.3 + 2 * math.pi * turns + offset)
-    assert _is_coincident(start, goal, 1.0)
+    assert identical_poses(start, goal, 1.0)
     starts, goals = np.array([start, start]), np.array([goal, (9.0, 9.0, 0.3)])
-    assert _maybe_coincident(starts, goals, np.ones(2)).tolist() == [0]
+    assert identical_poses_np(starts, goals, np.ones(2)).tolist() == [0]
+
+
+@settings(derandomize=True, deadline=None, max_examples=200, database=None)
+@given(kind=st.sampled_from(("coincident", "near_coincident", "close_pair", "heading_wrap")),
+       u=st.lists(st.floats(0.0, 1.0), min_size=N_UNIFORMS, max_size=N_UNIFORMS))
+def test_one_coincidence_decision_for_the_class_scalar_and_vectorised(kind, u):
+    """``geometry.coincident`` (scalar), ``coincident_np`` and the reachability class "coincident" agree, and
+    the solver's tighter ``identical_poses`` implies them (IDENTICAL_POSE_TOL < COINCIDENT_TOL)."""
+    start, goal, r = PAIR_KINDS[kind](list(u))
+    a, b = Pose(*start), Pose(*goal)
+    scalar_says = coincident(a, b, r)
+    assert bool(coincident_np(np.array([start]), np.array([goal]), np.array([r]))[0]) == scalar_says
+    assert (reachable_lengths(start, goal, r).reachability_class == "coincident") == scalar_says
+    if identical_poses(a, b, r):
+        assert scalar_says

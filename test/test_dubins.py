@@ -24,7 +24,6 @@ from ccc_planner.dubins import (
     dubins_candidates,
     shortest_lengths,
     shortest_path,
-    shortest_words,
 )
 from ccc_planner.errors import InvalidInputError
 from ccc_planner.geometry import Pose
@@ -250,11 +249,6 @@ def test_scalar_agrees_with_vectorised_and_ompl(name, data):
         assert path.word == WORDS[word]
         if name == "random":  # edge pairs: see the OMPL tolerance note above
             assert abs(path.length - OMPL.length(p, q, r)) <= TOL * scale
-
-
-def test_shortest_words_matches_return_words():
-    starts, goals, radii = RANDOM
-    assert np.array_equal(shortest_words(starts, goals, radii), shortest_lengths(starts, goals, radii, True)[1])
 
 
 def test_candidate_segment_lengths_match_scalar_candidates():

@@ -19,7 +19,6 @@ from ccc_planner.reachability import (
     CLASS_NAMES,
     SET_NAMES,
     Reachability,
-    is_reachable,
     reachable_intervals,
     reachable_lengths,
 )
@@ -134,7 +133,6 @@ def test_example_1_lengths_of_the_paper_table():
     assert reach.nearest_below(5.0) == reach.l1 and reach.nearest_above(5.0) == reach.l2
     assert reach.nearest_below(3.0) is None and reach.nearest_above(3.0) == reach.l_m
     assert reach.nearest_below(4.0) == 4.0 == reach.nearest_above(4.0)
-    assert is_reachable(*EXAMPLE_1, 7.0) and not is_reachable(*EXAMPLE_1, 5.0)
 
 
 def test_example_1_witness_paths_are_valid():
@@ -266,10 +264,7 @@ def test_invalid_input_names_the_value(start, goal, r_min, name):
     assert name in str(info.value)
 
 
-def test_invalid_length_and_arrays():
-    with pytest.raises(InvalidInputError) as info:
-        is_reachable(*EXAMPLE_1, -1.0)
-    assert info.value.name == "length"
+def test_invalid_arrays():
     with pytest.raises(InvalidInputError) as info:
         reachable_intervals(np.zeros((2, 3)), np.full((2, 3), np.nan), 1.0)
     assert info.value.name == "goals[0]"
@@ -386,11 +381,11 @@ def test_the_cached_reachable_set_is_the_computed_one():
 
     reachability._cached_reachable_lengths.cache_clear()
     a, b = Pose(-3.0, 1.0, math.pi / 4), Pose(0.0, 0.0, 0.0)
-    first = reachability._reachable_lengths(a, b, 1.0)
-    again = reachability._reachable_lengths(Pose(-3.0, 1.0, math.pi / 4), Pose(0.0, 0.0, 0.0), 1.0)
+    first = reachability.reachable_lengths_and_candidates(a, b, 1.0)
+    again = reachability.reachable_lengths_and_candidates(Pose(-3.0, 1.0, math.pi / 4), Pose(0.0, 0.0, 0.0), 1.0)
     assert again[0] is first[0] and reachability._cached_reachable_lengths.cache_info().hits == 1
     fresh = reachability._cached_reachable_lengths.__wrapped__(tuple(a), tuple(b), 1.0, (1.0,) * 6)
     assert fresh == first and isinstance(first[1], tuple)
-    reachability._reachable_lengths(a, Pose(0.0, 0.0, -0.0), 1.0)
+    reachability.reachable_lengths_and_candidates(a, Pose(0.0, 0.0, -0.0), 1.0)
     assert reachability._cached_reachable_lengths.cache_info().misses == 2  # -0.0 is a pair of its own
     assert reachable_lengths(a, b, 2.0).r_min == 2.0

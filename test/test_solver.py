@@ -12,7 +12,7 @@ from validator import assert_valid_path, check_path, path_differences
 
 from ccc_planner import InvalidInputError, UnreachableLengthError, plan, plan_all, reachable_lengths
 from ccc_planner.batch import plan_batch
-from ccc_planner.solver import _family_paths
+from ccc_planner.solver import family_paths
 
 EX1_A, ORIGIN = (-3.0, 1.0, math.pi / 4), (0.0, 0.0, 0.0)
 EX2_A = (-30.0, 10.0, 0.714)
@@ -76,7 +76,7 @@ class TestPaperExample2:
                                                  (13.79, 10.01, -0.242), (1.94, 12.01, 2.029)])
     def test_the_length_44_5_family_for_the_tabled_terminal_radii(self, r1, r3, k):
         """The paper's Table: for these (r1, r3) a path of 44.5 m exists at the printed k."""
-        paths = _family_paths(EX2_A, ORIGIN, 44.5, 1.0, [r1], [r3])
+        paths = family_paths(EX2_A, ORIGIN, 44.5, 1.0, [r1], [r3])
         assert paths
         for path in paths:
             assert_valid_path(path, EX2_A, ORIGIN, 44.5, 1.0)

@@ -24,7 +24,7 @@ from ccc_planner.errors import InvalidInputError, UnreachableLengthError
 from ccc_planner.geometry import Trajectory
 from ccc_planner.ros import convert
 from ccc_planner.ros.parameters import Config
-from ccc_planner.sampling import sample_trajectory
+from ccc_planner.sampling import arrival_times, sample_trajectory
 
 #: A Path holds at most this many poses; longer paths are sampled more coarsely (and the
 #: diagnostic says so) so that a huge desired length cannot exhaust memory.
@@ -132,7 +132,7 @@ def path_message(
     stamps_ns = None
     if result.target.kind == "time":
         t0 = stamp_ns(result.start_stamp) or stamp_ns(header.stamp)
-        stamps_ns = [t0 + round(float(s) / cfg.speed * 1e9) for s in samples.s]
+        stamps_ns = [t0 + round(seconds * 1e9) for seconds in arrival_times(samples, cfg.speed).tolist()]
         if stamps_ns and stamps_ns[-1] >= (MAX_STAMP_SECONDS + 1) * 1_000_000_000:
             raise InvalidInputError(
                 "desired_arrival_time", result.target.value,
