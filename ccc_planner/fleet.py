@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -41,12 +41,18 @@ SEPARATION_RESOLUTION = 0.05
 #: At most this many sample times for the separation; a coarser time step beyond (reported).
 MAX_SEPARATION_STEPS = 100_000
 #: Fleets up to this size screen every pair (:func:`_all_pairs`); larger ones screen pairs with a k-d tree.
-ALL_PAIRS_VEHICLES = 48
+ALL_PAIRS_VEHICLES = 40
 #: (pair, block) candidates scanned at once, and pair distances at block middles computed at once (memory).
 CANDIDATE_CHUNK = 32_768
 MIDDLE_CHUNK = 1 << 18
-#: Sample steps per k-d tree in large fleets (a multiple of ``SCREEN_BLOCK``): fewer trees, more pairs each.
+#: Sample steps per k-d tree in large fleets: fewer trees, more pairs each.
 TREE_SPAN = 64
+#: Vehicle positions at span middles computed at once in large fleets (spans times vehicles).
+SPAN_GROUP_POINTS = 1 << 17
+#: Block widths (sample steps) a large fleet's spans are refined through before the last is scanned.
+REFINE_BLOCKS = (32, 16, 8, 4)
+#: Spans whose k-d tree pairs are refined together in large fleets (the bound tightens in between).
+TREE_FLUSH = 16
 #: Sample times per screened block: pairs farther apart at the block's middle than the best distance so far
 #: plus what they can close in half a block are not compared at the block's sample times.
 SCREEN_BLOCK = 16
@@ -158,19 +164,24 @@ def _finite(value: object, name: str) -> float:
 VEHICLE_FIELDS = ("start", "goal", "r_min", "speed", "offset", "id")
 
 
-def as_vehicle(value: object, index: int) -> FleetVehicle:
-    """A :class:`FleetVehicle` from itself or a mapping with its field names; raises InvalidInputError."""
+_FIELD_SET = frozenset(VEHICLE_FIELDS)
+_DEFAULTS = {item.name: item.default for item in fields(FleetVehicle) if item.name in VEHICLE_FIELDS[2:]}
+
+
+def vehicle_fields(value: object, index: int) -> tuple:
+    """The raw fields ``(start, goal, r_min, speed, offset, id)`` of a :class:`FleetVehicle` or of a mapping with
+    its field names (defaults as :class:`FleetVehicle`; not yet validated); raises InvalidInputError."""
     if isinstance(value, FleetVehicle):
-        return value
+        return value.start, value.goal, value.r_min, value.speed, value.offset, value.id
     if not isinstance(value, Mapping):
         raise InvalidInputError(f"vehicles[{index}]", value, "a vehicle is a FleetVehicle or a mapping")
-    unknown = sorted(set(value) - set(VEHICLE_FIELDS))
-    if unknown:
+    if not _FIELD_SET.issuperset(value):
+        unknown = sorted(set(value) - _FIELD_SET, key=str)
         raise InvalidInputError(f"vehicles[{index}]", dict(value), f"unknown field(s) {', '.join(map(str, unknown))}")
     missing = [key for key in ("start", "goal") if key not in value]
     if missing:
         raise InvalidInputError(f"vehicles[{index}]", dict(value), f"missing {', '.join(missing)}")
-    return FleetVehicle(**value)
+    return (value["start"], value["goal"], *(value.get(name, default) for name, default in _DEFAULTS.items()))
 
 
 class FleetColumns:
@@ -184,19 +195,17 @@ class FleetColumns:
             raise InvalidInputError("vehicles", vehicles, "needs at least one vehicle")
         ids, rows = [], []
         for index, raw in enumerate(vehicles):
-            vehicle = as_vehicle(raw, index)
-            ident = index if vehicle.id is None else vehicle.id
-            label = f"vehicles[{index}]" + ("" if vehicle.id is None else f" (id {vehicle.id!r})")
-            start, goal = as_pose(vehicle.start, f"{label}.start"), as_pose(vehicle.goal, f"{label}.goal")
-            r_min = positive_finite(vehicle.r_min, f"{label}.r_min")
-            speed = positive_finite(vehicle.speed, f"{label}.speed")
-            offset = _finite(vehicle.offset, f"{label}.offset")
-            try:
+            start, goal, r_min, speed, offset, ident = vehicle_fields(raw, index)
+            try:  # the field names get the vehicle's label only on an error (per vehicle it costs)
+                start, goal = as_pose(start, "start"), as_pose(goal, "goal")
+                r_min, speed = positive_finite(r_min, "r_min"), positive_finite(speed, "speed")
+                offset = _finite(offset, "offset")
                 check_supported(start, goal, r_min)
             except InvalidInputError as exc:
+                label = f"vehicles[{index}]" + ("" if ident is None else f" (id {ident!r})")
                 raise InvalidInputError(f"{label}.{exc.name}", exc.value, exc.reason) from None
             rows.append((*start, *goal, r_min, speed, offset))
-            ids.append(ident)
+            ids.append(index if ident is None else ident)
         seen: dict[Any, int] = {}
         for index, ident in enumerate(ids):
             try:
@@ -292,52 +301,65 @@ def feasible_arrival_times(vehicles: Sequence[FleetVehicle | Mapping], earliest:
 
 class PathTable(NamedTuple):
     """N paths as arrays over (path, segment slot) (N, 3), for :func:`positions_at`: the arc length where
-    each slot starts (m), its curvature (1/m), its start heading (rad), start point and, on arcs, turning
-    centre (complex, m), and each path's length (N,) (m).  Missing slots are empty, at the path's end."""
+    each slot starts (m), its curvature (1/m) and the complex coefficients (m) of its positions
+    ``base + radial e^(i u kappa) + u direction`` at ``u`` metres into the slot (a straight from ``p0`` at
+    heading ``theta0``: ``base = p0``, ``radial = 0``, ``direction = e^(i theta0)``; an arc of signed radius
+    ``r`` and centre ``c``: ``base = c``, ``radial = -i r e^(i theta0)``, ``direction = 0``), and each path's
+    length (N,) (m).  Missing slots are empty, at the path's end."""
 
     begin: np.ndarray
     kappa: np.ndarray
-    heading: np.ndarray
-    point: np.ndarray
-    center: np.ndarray
+    base: np.ndarray
+    radial: np.ndarray
+    direction: np.ndarray
     length: np.ndarray
 
 
 def path_table(paths: Sequence[Trajectory]) -> PathTable:
     """The :class:`PathTable` of ``paths``."""
     n = len(paths)
-    length, kappa, heading = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
-    point, center = np.zeros((n, 3), dtype=complex), np.zeros((n, 3), dtype=complex)
-    for i, path in enumerate(paths):
+    rows = []  # per slot: x0, y0, theta0, kappa, length, cx, cy, arc (1.0) or straight (0.0)
+    for path in paths:
+        segments = path.segments[:3]
+        for seg in segments:
+            start, center = seg.start, seg.center
+            if center is None:
+                rows.append((start.x, start.y, start.theta, 0.0, seg.length, 0.0, 0.0, 0.0))
+            else:
+                rows.append((start.x, start.y, start.theta, 1.0 / seg.signed_radius, seg.length, *center, 1.0))
         end = path.end_pose
-        point[i], heading[i] = complex(end.x, end.y), end.theta
-        for j, seg in enumerate(path.segments[:3]):
-            point[i, j], heading[i, j] = complex(seg.start.x, seg.start.y), seg.start.theta
-            kappa[i, j], length[i, j] = seg.curvature, seg.length
-            if seg.center is not None:
-                center[i, j] = complex(*seg.center)
+        rows.extend([(end.x, end.y, end.theta, 0.0, 0.0, 0.0, 0.0, 0.0)] * (3 - len(segments)))
+    x0, y0, theta0, kappa, length, cx, cy, arc = np.array(rows, dtype=float).reshape(n, 3, 8).transpose(2, 0, 1)
+    heading = np.cos(theta0) + 1j * np.sin(theta0)
+    is_arc = arc == 1.0
+    base = np.where(is_arc, cx + 1j * cy, x0 + 1j * y0)
+    radial = np.where(is_arc, -1j * heading / np.where(is_arc, kappa, 1.0), 0.0)
+    direction = np.where(is_arc, 0.0, heading)
     begin = np.concatenate([np.zeros((n, 1)), np.cumsum(length, axis=1)[:, :2]], axis=1)
     total = np.array([path.length for path in paths], dtype=float)
-    return PathTable(begin, kappa, heading, point, center, total)
+    return PathTable(begin, kappa, base, radial, direction, total)
 
 
 def positions_at(table: PathTable, arc_length: np.ndarray, paths: np.ndarray | None = None) -> np.ndarray:
     """Positions (..., M) as complex numbers (metres) at arc lengths ``arc_length`` (..., M) in metres, clamped
     to each path, of the paths ``paths`` (M indices into ``table``; default all N): ``p0 + u e^(i theta0)`` on
-    a straight, ``c - i r e^(i theta)`` with ``theta = theta0 + u / r`` on an arc of signed radius ``r`` and
-    centre ``c`` (the pose ``u`` metres into the segment)."""
+    a straight, ``c - i r e^(i (theta0 + u / r))`` on an arc of signed radius ``r`` and centre ``c`` (the
+    position ``u`` metres into the segment; :class:`PathTable`)."""
     rows = np.arange(table.length.size) if paths is None else np.asarray(paths, dtype=np.intp)
     begin = table.begin[rows]
     s = np.clip(arc_length, 0.0, table.length[rows])
-    slot = (s > begin[:, 1]).astype(np.intp) + (s > begin[:, 2])  # a join: the segment ending there
-    flat = slot + 3 * rows
+    flat = (s > begin[:, 1]).astype(np.intp)  # a join: the segment ending there
+    flat += s > begin[:, 2]
+    flat += 3 * rows
     u = s - table.begin.ravel()[flat]
-    kappa = table.kappa.ravel()[flat]
-    straight = kappa == 0.0
-    theta = table.heading.ravel()[flat] + u * kappa
-    turn = np.cos(theta) + 1j * np.sin(theta)
-    radius = 1.0 / np.where(straight, 1.0, kappa)
-    return np.where(straight, table.point.ravel()[flat] + u * turn, table.center.ravel()[flat] - 1j * radius * turn)
+    phase = u * table.kappa.ravel()[flat]
+    turn = np.empty(phase.shape, dtype=complex)
+    np.cos(phase, out=turn.real)
+    np.sin(phase, out=turn.imag)
+    out = table.radial.ravel()[flat] * turn
+    out += table.base.ravel()[flat]
+    out += u * table.direction.ravel()[flat]
+    return out
 
 
 def min_separation(paths: Sequence[Trajectory], speeds: Sequence[float], travel_times: Sequence[float],
@@ -349,8 +371,9 @@ def min_separation(paths: Sequence[Trajectory], speeds: Sequence[float], travel_
     at most ``resolution`` metres between samples; coarser if that would exceed ``MAX_SEPARATION_STEPS``
     samples).  Returns ``(distance m, i, j, t s, dt s)``, or ``None`` for fewer than two vehicles; ties go to
     the earliest time, then the lowest pair ``(i, j)``.  Pairs are screened per block of ``SCREEN_BLOCK``
-    samples (every pair in small fleets, a k-d tree in large ones); the result is that of comparing every
-    pair at every sample time.
+    samples in small fleets (every pair); in large ones a k-d tree per span of ``TREE_SPAN`` samples finds the
+    pairs within reach and their blocks are refined through ``REFINE_BLOCKS``; the result is that of comparing
+    every pair at every sample time.
     """
     n = len(paths)
     if n < 2:
@@ -375,10 +398,11 @@ _Best = tuple[float, float, int, int]
 
 
 def _scan(table: PathTable, speeds: np.ndarray, ends: np.ndarray, dt: float, k0: np.ndarray, k1: np.ndarray,
-          i: np.ndarray, j: np.ndarray, best: _Best) -> _Best:
+          i: np.ndarray, j: np.ndarray, best: _Best, width: int | None = None) -> _Best:
     """The nearest of ``best`` and candidates ``c``: pair ``(i[c], j[c])`` at every sample step of
-    ``[k0[c], k1[c])`` (at most ``SCREEN_BLOCK``) while both travel; ``CANDIDATE_CHUNK`` at a time."""
-    offsets = np.arange(SCREEN_BLOCK)
+    ``[k0[c], k1[c])`` (at most ``width`` steps, default ``SCREEN_BLOCK``) while both travel; ``CANDIDATE_CHUNK``
+    at a time."""
+    offsets = np.arange(SCREEN_BLOCK if width is None else width)
     for lo in range(0, i.size, CANDIDATE_CHUNK):
         a, b = i[lo:lo + CANDIDATE_CHUNK], j[lo:lo + CANDIDATE_CHUNK]
         k = k0[lo:lo + CANDIDATE_CHUNK, None] + offsets
@@ -418,7 +442,7 @@ def _screen_pairs(table: PathTable, speeds: np.ndarray, ends: np.ndarray, dt: fl
             live = (t_mid[:, None] <= ends[involved])
             d_mid = np.abs(at_mid[:, a] - at_mid[:, b])  # (G, P)
             upper = min(best[0], float(np.min(np.where(live[:, a] & live[:, b], d_mid, np.inf))))
-            block, pair = np.nonzero(d_mid - half[part, None] * closing <= upper * (1.0 + 1e-9) + 1e-300)
+            block, pair = np.nonzero(d_mid - half[part, None] * closing <= _with_margin(upper))
             block += lo  # the margin keeps ties and covers round-off
             best = _scan(table, speeds, ends, dt, starts[block], stops[block], i[pair], j[pair], best)
     return best
@@ -433,26 +457,101 @@ def _all_pairs(table: PathTable, speeds: np.ndarray, ends: np.ndarray, dt: float
 
 
 def _tree_pairs(table: PathTable, speeds: np.ndarray, ends: np.ndarray, dt: float, steps: int) -> _Best:
-    """:func:`min_separation` of a large fleet: per span of ``TREE_SPAN`` sample steps, the pairs a k-d tree
-    finds within reach at the span's middle (the nearest distance so far plus what two vehicles can close in
-    half a span) are screened over its blocks of ``SCREEN_BLOCK`` steps."""
+    """:func:`min_separation` of a large fleet, coarse to fine.  Per span of ``TREE_SPAN`` sample steps (the
+    positions at ``SPAN_GROUP_POINTS`` / N span middles computed at once), a k-d tree finds the pairs within
+    reach at the span's middle (the bound so far plus what two vehicles can close in half a span); every
+    ``TREE_FLUSH`` spans, those of them whose own speeds can close the gap to the bound are refined
+    (:func:`_refine`).  The bound is the least live distance at any middle seen so far (a sample that the scan
+    also evaluates) or the nearest found."""
     from scipy.spatial import cKDTree  # here: importing ccc_planner does not pay for scipy.spatial
 
     n = table.length.size
     closing = 2.0 * float(speeds.max()) * dt  # what a pair can close per sample step
     best = _nearest_at_start(table, n)  # every vehicle travels at t = 0: a distance that occurs
-    for k0 in range(0, steps, TREE_SPAN):
-        k1 = min(steps, k0 + TREE_SPAN)
-        mid = (k1 - k0) // 2
-        middle = positions_at(table, (k0 + mid) * dt * speeds)  # clamped: a vehicle that arrived stays
-        reach = best[0] + closing * max(mid, k1 - k0 - 1 - mid)
-        pairs = cKDTree(np.column_stack([middle.real, middle.imag])).query_pairs(
-            reach * (1.0 + 1e-9) + 1e-300, output_type="ndarray")
-        if pairs.size:
-            starts = np.arange(k0, k1, SCREEN_BLOCK)
-            best = _screen_pairs(table, speeds, ends, dt, starts, np.minimum(starts + SCREEN_BLOCK, k1),
-                                 pairs[:, 0], pairs[:, 1], best)
+    bound = best[0]
+    span_lo = np.arange(0, steps, TREE_SPAN)
+    span_hi = np.minimum(span_lo + TREE_SPAN, steps)
+    span_mid = span_lo + (span_hi - span_lo) // 2
+    span_half = np.maximum(span_mid - span_lo, span_hi - 1 - span_mid)
+    group = max(1, SPAN_GROUP_POINTS // n)
+    for g0 in range(0, span_lo.size, group):
+        t_mid = span_mid[g0:g0 + group] * dt
+        middle = positions_at(table, t_mid[:, None] * speeds)  # (G, N); clamped: a vehicle that arrived stays
+        points = np.stack([middle.real, middle.imag], axis=-1)
+        found: list[np.ndarray] = []
+        spans: list[int] = []
+        count = 0
+        for g, half in enumerate(span_half[g0:g0 + group].tolist()):
+            tree = cKDTree(points[g], balanced_tree=False, compact_nodes=False)
+            pairs = tree.query_pairs(_with_margin(bound + closing * half), output_type="ndarray")
+            if pairs.size:
+                found.append(pairs)
+                spans.append(g)
+                count += len(pairs)
+            if found and (count >= MIDDLE_CHUNK or len(spans) >= TREE_FLUSH or g == len(t_mid) - 1):
+                best, bound = _screen_spans(table, speeds, ends, dt, span_lo[g0:], span_hi[g0:], span_half[g0:],
+                                            middle, t_mid, found, spans, best, bound)
+                found, spans, count = [], [], 0
     return best
+
+
+def _with_margin(distance: float | np.ndarray) -> float | np.ndarray:
+    """``distance`` (m) widened so that the screens keep ties and cover the round-off of their bounds."""
+    return distance * (1.0 + 1e-9) + 1e-300
+
+
+def _screen_spans(table: PathTable, speeds: np.ndarray, ends: np.ndarray, dt: float, span_lo: np.ndarray,
+                  span_hi: np.ndarray, span_half: np.ndarray, middle: np.ndarray, t_mid: np.ndarray,
+                  found: list[np.ndarray], spans: list[int], best: _Best, bound: float) -> tuple[_Best, float]:
+    """The nearest of ``best`` and the pairs ``found[c]`` (P, 2) over the spans ``spans[c]`` (indices into
+    ``span_lo``, ``span_hi`` (steps), ``span_half`` (steps from the middle to the farther end), ``middle`` (the
+    positions there, (G, N) m) and ``t_mid`` (s)): the pairs that can beat the bound (m) over their span are
+    refined (:func:`_refine`).  Returns the nearest and the bound."""
+    pairs = np.concatenate(found)
+    span = np.repeat(np.array(spans, dtype=np.intp), [len(part) for part in found])
+    i, j = pairs[:, 0], pairs[:, 1]
+    distance = np.abs(middle[span, i] - middle[span, j])
+    t = t_mid[span]
+    live = (t <= ends[i]) & (t <= ends[j])
+    if live.any():
+        bound = min(bound, float(distance[live].min()))
+    near = np.flatnonzero(distance - (speeds[i] + speeds[j]) * (dt * span_half[span]) <= _with_margin(bound))
+    span = span[near]
+    return _refine(table, speeds, ends, dt, i[near], j[near], span_lo[span], span_hi[span], best, bound,
+                   REFINE_BLOCKS)
+
+
+def _refine(table: PathTable, speeds: np.ndarray, ends: np.ndarray, dt: float, i: np.ndarray, j: np.ndarray,
+            k0: np.ndarray, k1: np.ndarray, best: _Best, bound: float, widths: Sequence[int]) -> tuple[_Best, float]:
+    """The nearest of ``best`` and pairs ``(i[c], j[c])`` over the sample steps ``[k0[c], k1[c])``, coarse to fine:
+    each range is cut into blocks of ``widths[0]`` steps, a pair's distance at a block's middle bounds it over
+    the block (it changes by at most ``(v_i + v_j) dt`` per step), the blocks that can beat ``bound`` (m, a live
+    distance that occurs) are refined with ``widths[1:]`` and, at the last width, scanned step by step.
+    Returns the nearest and the bound."""
+    width = widths[0]
+    fan = int(-(-int(np.max(k1 - k0, initial=0)) // width))
+    rows = max(1, MIDDLE_CHUNK // max(1, fan))
+    for lo in range(0, i.size, rows):
+        a, b = np.repeat(i[lo:lo + rows], fan), np.repeat(j[lo:lo + rows], fan)
+        start = (k0[lo:lo + rows, None] + width * np.arange(fan)).ravel()
+        stop = np.minimum(start + width, np.repeat(k1[lo:lo + rows], fan))
+        inside = start < stop
+        a, b, start, stop = a[inside], b[inside], start[inside], stop[inside]
+        mid = start + (stop - start) // 2
+        half = np.maximum(mid - start, stop - 1 - mid)
+        t_mid = mid * dt
+        distance = np.abs(positions_at(table, t_mid * speeds[a], a) - positions_at(table, t_mid * speeds[b], b))
+        live = (t_mid <= ends[a]) & (t_mid <= ends[b])
+        if live.any():
+            bound = min(bound, float(distance[live].min()))
+        near = np.flatnonzero(distance - half * (speeds[a] + speeds[b]) * dt <= _with_margin(bound))
+        if len(widths) > 1:
+            best, bound = _refine(table, speeds, ends, dt, a[near], b[near], start[near], stop[near], best, bound,
+                                  widths[1:])
+        else:
+            best = _scan(table, speeds, ends, dt, start[near], stop[near], a[near], b[near], best, width)
+        bound = min(bound, best[0])
+    return best, bound
 
 
 def _nearest_at_start(table: PathTable, n: int) -> _Best:

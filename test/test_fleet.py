@@ -163,6 +163,9 @@ BAD_FLEETS = [
      "vehicles[1].id", "repeats the id of vehicles[0]"),
     ([{"start": [0, 0, 0], "goal": [1e15, 0, 0]}], "vehicles[0].goal", "supported"),
     ([17], "vehicles[0]", "a FleetVehicle or a mapping"),
+    ([FleetVehicle((0, 0, 0), (1, 0, 0)), FleetVehicle((0, 0, 0), (1, 0, "x"), id="b")],
+     "vehicles[1] (id 'b').goal.theta", "not str"),
+    ([FleetVehicle((0, 0, 0), (1, 0, 0), offset=math.inf)], "vehicles[0].offset", "finite"),
 ]
 
 
@@ -171,6 +174,13 @@ def test_bad_vehicles_are_refused_naming_vehicle_and_field(vehicles, name, reaso
     with pytest.raises(InvalidInputError) as info:
         plan_fleet(vehicles)
     assert info.value.name == name and reason in str(info.value)
+
+
+def test_unknown_fields_of_mixed_key_types_are_refused():
+    """Unknown keys that do not sort together (an int and a string) are named, not a TypeError."""
+    with pytest.raises(InvalidInputError) as caught:
+        plan_fleet([{"start": [0, 0, 0], "goal": [5, 0, 0], 1: 2, "zz": 3}])
+    assert caught.value.name == "vehicles[0]" and caught.value.reason == "unknown field(s) 1, zz"
 
 
 @pytest.mark.parametrize("options, name", [
@@ -309,7 +319,27 @@ def test_screened_separation_equals_the_scan_of_every_pair(size, kinds, monkeypa
         monkeypatch.setattr(fleet_module, "ALL_PAIRS_VEHICLES", limit)
         monkeypatch.setattr(fleet_module, "CANDIDATE_CHUNK", chunk)
         monkeypatch.setattr(fleet_module, "MIDDLE_CHUNK", 1 << 18 if chunk > 5 else 100)
+        monkeypatch.setattr(fleet_module, "SPAN_GROUP_POINTS", 1 << 17 if chunk > 5 else 1)  # a span per group
+        monkeypatch.setattr(fleet_module, "TREE_FLUSH", 16 if chunk > 5 else 1)
         assert fleet_module.min_separation(result.paths, result.speeds, result.arrival_times, 0.1) == expected
+
+
+@pytest.mark.parametrize("span, widths", [(64, (32, 16, 8, 4)), (64, (16, 4)), (48, (16, 1)), (8, (8,)),
+                                          (96, (48, 24, 12, 6, 3))])
+def test_refined_tree_separation_equals_the_scan_of_every_pair(span, widths, monkeypatch):
+    """The large-fleet screening (k-d tree per span, then blocks refined coarse to fine) and the every-pair one
+    find the distance, pair and time of comparing every pair at every sample time, whatever the span and block
+    widths (partial spans and blocks at the horizon's end included), with offsets (vehicles that have arrived)."""
+    result = plan_fleet(random_fleet(np.random.default_rng(span + len(widths)), size=40, kinds=("random", "oc_gap")),
+                        resolution=None)
+    expected = _scan_every_pair(result, 0.13)
+    monkeypatch.setattr(fleet_module, "ALL_PAIRS_VEHICLES", 1)
+    monkeypatch.setattr(fleet_module, "TREE_SPAN", span)
+    monkeypatch.setattr(fleet_module, "REFINE_BLOCKS", widths)
+    assert fleet_module.min_separation(result.paths, result.speeds, result.arrival_times, 0.13) == expected
+    monkeypatch.setattr(fleet_module, "ALL_PAIRS_VEHICLES", 1000)  # every pair, by blocks of another width
+    monkeypatch.setattr(fleet_module, "SCREEN_BLOCK", span // 2)
+    assert fleet_module.min_separation(result.paths, result.speeds, result.arrival_times, 0.13) == expected
 
 
 def test_positions_match_sample_trajectory():
