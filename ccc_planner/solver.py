@@ -100,6 +100,8 @@ from .tolerances import (
 )
 
 OBJECTIVES = ("paper", "smoothest")
+#: Objectives of :func:`plan` for replanning (not of plan_all, plan_batch): ``nearest`` takes a reference path.
+REPLAN_OBJECTIVES = ("continuous", "nearest")
 #: Uniform cut points of the first search.  The other cut points (k_a, k_b, |r2| = r_min, the straight
 #: limits) already split l(k) into pieces without hidden root pairs in practice: over 3 000 random cases 8,
 #: 16, 24, 32 and 48 points find the same best member (bench/fuzz checks the rest); a query the first
@@ -124,7 +126,8 @@ def validated_query(start: object, goal: object, length: object, r_min: object, 
     r = positive_finite(r_min, "r_min")
     L = nonnegative_finite(length, "length")
     if not isinstance(objective, str) or objective not in OBJECTIVES:
-        raise InvalidInputError("objective", objective, f"must be one of {', '.join(OBJECTIVES)}")
+        only_plan = " (an objective of plan only)" if objective in REPLAN_OBJECTIVES else ""
+        raise InvalidInputError("objective", objective, f"must be one of {', '.join(OBJECTIVES)}{only_plan}")
     check_supported(a, b, r, L)
     return a, b, L, r
 
@@ -953,16 +956,27 @@ def plan_all(start: object, goal: object, length: float, r_min: float = 1.0,
     return [with_desired_length(p, L) for p in paths]
 
 
-def plan(start: object, goal: object, length: float, r_min: float = 1.0, objective: str = "paper") -> Trajectory:
+def plan(start: object, goal: object, length: float, r_min: float = 1.0, objective: str = "paper",
+         reference: Trajectory | None = None) -> Trajectory:
     """A CCC path from ``start`` to ``goal`` of exactly ``length`` metres.
 
     ``start``, ``goal``: (x m, y m, heading rad).  ``r_min``: minimum turning
     radius (m).  ``objective``: ``"paper"`` (terminal radii +-r_min; fewest
-    changeovers, then lowest peak curvature, then smallest curvature jump) or
+    changeovers, then lowest peak curvature, then smallest curvature jump),
     ``"smoothest"`` (maximise the smallest radius on the path, tie-break
-    smallest curvature jump).  At most three segments, G1 joins, every
-    |radius| >= r_min.
+    smallest curvature jump), or one of :data:`REPLAN_OBJECTIVES`: ``"continuous"``
+    (the paper's continuous deformation, :func:`ccc_planner.continuation.plan_continuous`:
+    the path is a continuous function of the length) and ``"nearest"`` (keep the family
+    of ``reference``, the previous path, else the candidate nearest to its remainder,
+    :func:`ccc_planner.replanning.plan_nearest`).  At most three segments, G1 joins,
+    every |radius| >= r_min.
     """
+    if objective in REPLAN_OBJECTIVES:  # their modules build on this one: imported here
+        from . import continuation, replanning
+
+        if objective == "continuous":
+            return continuation.plan_continuous(start, goal, length, r_min)
+        return replanning.plan_nearest(start, goal, length, r_min, reference=reference)
     return plan_with_reachability(start, goal, length, r_min, objective)[0]
 
 
@@ -982,5 +996,5 @@ def plan_with_reachability(start: object, goal: object, length: float, r_min: fl
     return with_desired_length(best, L), reach
 
 
-__all__ = ["OBJECTIVES", "MemberChoice", "build_choices", "choose_paths", "family_paths", "largest_radius",
-           "member_keys", "plan", "plan_all", "plan_with_reachability", "problem_scale"]
+__all__ = ["OBJECTIVES", "REPLAN_OBJECTIVES", "MemberChoice", "build_choices", "choose_paths", "family_paths",
+           "largest_radius", "member_keys", "plan", "plan_all", "plan_with_reachability", "problem_scale"]
