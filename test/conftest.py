@@ -9,10 +9,19 @@ test/validator.py import as top-level modules.
 from __future__ import annotations
 
 import os
+import signal
 
 import pytest
 
 ROS_ENV_KEYS = ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "RMW_IMPLEMENTATION", "ROS_PYTHON_CHECK_FIELDS")
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """A run started in the background (``pytest &`` in a script, as some CI runners and colcon set-ups do)
+    inherits SIGINT ignored, and so would every program a test starts and then interrupts (they keep an
+    ignored SIGINT, as POSIX asks): give the children Ctrl-C's default action back."""
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 def pytest_report_header(config: pytest.Config) -> list[str]:
