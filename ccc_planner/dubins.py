@@ -494,8 +494,8 @@ def pick_shortest(totals: np.ndarray, scale: np.ndarray) -> tuple[np.ndarray, np
 _CANDIDATE_WORD_INDEX = np.array([WORDS.index(name[:3]) for name in CANDIDATE_NAMES])
 
 
-#: Pairs per block of :func:`shortest_lengths`: the temporaries of a block stay in cache (1e5 pairs at once
-#: took 0.99 us per pair here, blocks of 8 192 0.59 us; the results are the same).
+#: Pairs per block of :func:`shortest_lengths`: the temporaries of a block stay in cache, which is faster
+#: than all pairs at once (docs/benchmarks.md); the results are the same.
 SHORTEST_CHUNK = 8192
 
 

@@ -155,7 +155,7 @@ def reachable_lengths(start: Pose, goal: Pose, r_min: float = 1.0) -> Reachabili
 
 
 #: Pairs whose reachable sets are kept (least recently used out): a node replanning one start and goal for
-#: new desired lengths (arrival times) computes the set once (about 0.4 ms of a 2 ms plan).
+#: new desired lengths (arrival times) computes the set once.
 REACHABILITY_CACHE_SIZE = 64
 
 
@@ -230,7 +230,7 @@ def _classify(start: Pose, goal: Pose, r: float, existing: Sequence[tuple[int, t
     """The class, sets O1-O5 and Chen's l1, l2 of one pair (metres) from the piece lengths of its Dubins
     candidates (``existing``: (index into ``CANDIDATE_NAMES``, pieces) of the words that exist): the steps
     of the vectorised :func:`intervals_and_pieces_unchecked` on Python floats (a numpy call costs more than a float
-    operation many times over; one pair took ~0.25 ms there).  A missing word has no pieces (``nan``)."""
+    operation many times over, and one pair needs few operations).  A missing word has no pieces (``nan``)."""
     nan = math.nan
     pieces = [(nan, nan, nan)] * len(CANDIDATE_NAMES)
     for index, lengths in existing:

@@ -1,9 +1,9 @@
 """The elongation search of one query in Python floats (paper Sections 5 and 6, scalar).
 
 The vectorised search (:mod:`.solver`, :mod:`.ccc`) makes about 1 500 numpy calls for one query, on arrays
-of 1 to 60 elements; a numpy call costs 0.3-0.7 us whatever its size, so one query took ~1.7 ms there,
-almost all of it call overhead.  This module runs the same steps for the four families with terminal radii
-+-r_min of one query on Python floats (``math``), where an operation costs ~20 ns:
+of 1 to 60 elements, and a numpy call has a fixed cost whatever its size, so one query there is almost all
+call overhead.  This module runs the same steps for the four families with terminal radii +-r_min of one
+query on Python floats (``math``), where an operation is far cheaper (docs/benchmarks.md):
 
 * :func:`family`: eq. (centres o1 and o3) and the Theorem on the locus of o2 (hyperbola axes), as
   :func:`ccc_planner.ccc.family_geometry`;

@@ -16,7 +16,7 @@ case-by-case strategies, this module searches those families numerically:
 3. rank the valid paths by the objective.
 
 One query (:func:`plan`) runs steps 1-3 on Python floats (:mod:`.scalar`: the
-same operations without numpy's per-call cost, ~0.4 ms instead of ~1.7 ms);
+same operations without numpy's per-call cost);
 many (:func:`choose_paths`, :func:`ccc_planner.batch.plan_batch`) run them
 vectorised.  Both find the same paths to round-off; only a knife-edge input,
 where the vectorised answer itself changes when the input moves by one ulp,

@@ -314,8 +314,8 @@ CDR_LITTLE_ENDIAN = b"\x00\x01\x00\x00"
 def path_cdr(samples: Samples, header: Header, pose_stamps_ns: np.ndarray | None = None) -> bytes:
     """The nav_msgs/Path of :func:`path_from_samples`, serialized (CDR, little endian) in one go.
 
-    Building ~250 PoseStamped messages in Python and converting them for the middleware costs ~2 ms;
-    this writes the same bytes with numpy in ~0.05 ms, for ``Publisher.publish(bytes)``.
+    Building hundreds of PoseStamped messages in Python and converting them for the middleware is slow;
+    this writes the same bytes with numpy, for ``Publisher.publish(bytes)``.
     :func:`path_cdr_is_exact` checks it against the middleware's own deserializer.
 
     Args:
@@ -397,7 +397,8 @@ def _marker(header: Header, ns: str, marker_id: int, marker_type: int, color: Co
 def _circle_points(center: Sequence[float], radius: float) -> list[Point]:
     """``CIRCLE_MARKER_POINTS`` points (metres) closing the circle, a new list of shared ``Point`` messages:
     a node replanning one start and goal for new lengths draws the same terminal circles every time, and
-    building 73 Points costs about 0.1 ms (they are only serialized, never changed)."""
+    building the Points again each time would cost more than the rest of the markers (they are only
+    serialized, never changed)."""
     return list(_cached_circle_points(float(center[0]), float(center[1]), float(radius)))
 
 
