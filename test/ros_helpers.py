@@ -159,6 +159,7 @@ class RosEnv:
         rclpy.init(context=self.context, domain_id=self.domain_id)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.spin_error: BaseException | None = None
+        self._closing = threading.Event()
         self.probe = Node(f"probe_{os.getpid()}", namespace=unique_namespace("probe"), context=self.context)
         self.executor.add_node(self.probe)
         self._thread = threading.Thread(target=self._spin, name="ros-test-executor", daemon=True)
@@ -168,7 +169,9 @@ class RosEnv:
         try:
             self.executor.spin()
         except Exception as exc:  # noqa: BLE001 - reported, then every later wait times out
-            if self.context.ok():
+            # rclpy's Executor.shutdown() from another thread can pull the executor's guard condition out
+            # from under a running wait (AttributeError: 'NoneType' ... 'handle'): expected while closing
+            if self.context.ok() and not self._closing.is_set():
                 self.spin_error = exc
                 traceback.print_exc()
 
@@ -181,6 +184,7 @@ class RosEnv:
 
     def close(self) -> None:
         """Stop the executor, destroy the probe and shut the context down."""
+        self._closing.set()
         self.executor.shutdown(timeout_sec=5.0)
         self._thread.join(timeout=5.0)
         self.probe.destroy_node()

@@ -103,8 +103,12 @@ def test_feed_text_names_the_plan_and_its_poses(ros: RosEnv, node: NodeProcess) 
     out = feed(ros, "--namespace", node.ns, "--start", *map(repr, start), "--goal", *map(repr, goal),
                "--length", "12")
     assert out.returncode == 0, out.stderr + node.text()
-    path = paths.wait_for(lambda m: math.isclose(m.poses[-1].pose.position.x, goal[0], abs_tol=1e-9)
-                          if m.poses else False)
+    def is_the_feeds(m: Path) -> bool:  # the node also replans when the new start and goal meet the old length
+        xy = [(p.pose.position.x, p.pose.position.y) for p in m.poses]
+        chords = sum(math.dist(a, b) for a, b in zip(xy, xy[1:]))
+        return bool(xy) and math.isclose(xy[-1][0], goal[0], abs_tol=1e-9) and abs(chords - length) < 0.01
+
+    path = paths.wait_for(is_the_feeds)
     check_sampled_path(path, start, goal, length, R_MIN, STEP, "map")
     lines = out.stdout.splitlines()
     assert lines[0].startswith("planned ") and "of length 12 m (desired 12 m, r_min 1 m)" in lines[0], lines
