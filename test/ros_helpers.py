@@ -248,13 +248,16 @@ def installed_executable(name: str, package: str = "ccc_planner") -> str:
 
 
 class NodeProcess:
-    """The installed ``ccc_planner_node`` in a subprocess, in a namespace of its own, output to ``log``.
+    """The installed ``ccc_planner_node`` in a subprocess, in namespace ``ns`` (a fresh one by default), its
+    output going to ``log``.
 
     Use as a context manager: leaving it stops the process with SIGINT (killed after ``stop_timeout`` s).
     """
 
-    def __init__(self, domain_id: int, log: str | os.PathLike, *ros_args: str, stop_timeout: float = 15.0) -> None:
-        self.ns = unique_namespace("proc")
+    def __init__(self, domain_id: int, log: str | os.PathLike, *ros_args: str, ns: str | None = None,
+                 stop_timeout: float = 15.0) -> None:
+        self.ns = ns or unique_namespace("proc")
+        self.fqn = f"{self.ns}/ccc_planner"
         self.log = log
         self.stop_timeout = stop_timeout
         env = dict(os.environ, ROS_PYTHON_CHECK_FIELDS="1", ROS_DOMAIN_ID=str(domain_id), PYTHONUNBUFFERED="1")
@@ -267,16 +270,17 @@ class NodeProcess:
         with open(self.log, errors="replace") as f:
             return f.read()
 
-    def stop(self) -> int:
-        """SIGINT, then the exit status (AssertionError, after a kill, if it does not stop in time)."""
+    def stop(self, sig: int = signal.SIGINT) -> int:
+        """Send ``sig``, then the exit status (AssertionError, after a kill, if it does not stop in time)."""
         if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGINT)
+            self.proc.send_signal(sig)
         try:
             return self.proc.wait(timeout=self.stop_timeout)
         except subprocess.TimeoutExpired:
             self.proc.kill()
             self.proc.wait()
-            raise AssertionError(f"node did not stop within {self.stop_timeout} s of SIGINT:\n{self.text()}") from None
+            raise AssertionError(f"node did not stop within {self.stop_timeout} s of signal {sig}:\n{self.text()}"
+                                 ) from None
 
     def __enter__(self) -> NodeProcess:
         return self

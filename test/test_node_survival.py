@@ -8,7 +8,6 @@ from __future__ import annotations
 import math
 import os
 import signal
-import subprocess
 import threading
 import time
 from pathlib import Path as FsPath
@@ -23,10 +22,10 @@ from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue  # noqa:
 from rcl_interfaces.srv import SetParameters  # noqa: E402
 from rclpy.qos import QoSProfile  # noqa: E402
 from ros_helpers import (  # noqa: E402
+    NodeProcess,
     RosEnv,
     TrajectoryView,
     check_sampled_path,
-    installed_executable,
     pose_msg,
     stamp_ns,
     unique_namespace,
@@ -56,35 +55,18 @@ def ros():
         yield env
 
 
-class Proc:
-    """The installed node executable in namespace ``ns`` (a fresh one by default), output to ``log``."""
+class Proc(NodeProcess):
+    """The installed node executable on the module's domain, with ``/clock`` and ``/diagnostics`` in its own
+    namespace (so bad clocks and warnings stay in the test)."""
 
     def __init__(self, ros: RosEnv, log: FsPath, *ros_args: str, ns: str | None = None) -> None:
-        self.ns = ns or unique_namespace("surv")
-        self.fqn = f"{self.ns}/ccc_planner"
-        self.log = log
-        env = dict(os.environ, ROS_PYTHON_CHECK_FIELDS="1", ROS_DOMAIN_ID=str(ros.domain_id), PYTHONUNBUFFERED="1")
-        cmd = [installed_executable("ccc_planner_node"), "--ros-args", "-r", f"__ns:={self.ns}",
-               "-r", f"/clock:={self.ns}/clock", "-r", f"/diagnostics:={self.ns}/diagnostics", *ros_args]
-        with open(log, "wb") as out:
-            self.proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, env=env)
-
-    def text(self) -> str:
-        return self.log.read_text(errors="replace")
+        ns = ns or unique_namespace("surv")
+        super().__init__(ros.domain_id, log, "-r", f"/clock:={ns}/clock", "-r", f"/diagnostics:={ns}/diagnostics",
+                         *ros_args, ns=ns, stop_timeout=STOP_TIMEOUT)
 
     def wait_ready(self, ros: RosEnv) -> None:
         services = lambda: dict(ros.probe.get_service_names_and_types())  # noqa: E731
         assert wait_for(lambda: f"{self.fqn}/compute_path" in services(), STARTUP_TIMEOUT), self.text()
-
-    def stop(self, sig: int = signal.SIGINT) -> int:
-        if self.proc.poll() is None:
-            self.proc.send_signal(sig)
-        try:
-            return self.proc.wait(timeout=STOP_TIMEOUT)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            self.proc.wait()
-            pytest.fail(f"node did not stop within {STOP_TIMEOUT} s after signal {sig}:\n{self.text()}")
 
 
 def request(length: float = LENGTH) -> ComputePath.Request:
