@@ -27,7 +27,7 @@
   <test_depend>python3-ruamel.yaml</test_depend>
   <test_depend>python3-matplotlib</test_depend>
   <test_depend>ament_index_python</test_depend>
-  <!-- not in rosdep, from PyPI (README, "A normal ROS 2 Jazzy install"): rosbags (ccc-bag and its
+  <!-- not in rosdep, from PyPI (docs/install.md, "A normal ROS 2 Jazzy install"): rosbags (ccc-bag and its
        tests) and ompl (the tests' Dubins reference) -->
   <!-- optional, from PyPI: distributed (Dask) for plan_batch(client=...) and ccc-plan path|fleet
        - -scheduler; the core imports without it; test/test_batch_dask.py needs it -->

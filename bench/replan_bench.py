@@ -1,7 +1,7 @@
 """Stability statistics of the ``nearest`` replans and the ``continuous`` elongation (issue 13).
 
 ``python bench/replan_bench.py [--replans N] [--pairs N] [--step S] [--json FILE]``;
-``python bench/replan_bench.py --plot docs/images/continuous_sweep.png`` draws the README's sweep figure.
+``python bench/replan_bench.py --plot docs/images/continuous_sweep.png`` draws the sweep figure of docs/objectives.md.
 
 * **replans**: N random replans (seeded ``cases.reachable_cases``): the old path is ``plan``'s, the new start a
   uniformly drawn point on it (with the path's heading), the new length the old remainder's length changed by

@@ -11,7 +11,7 @@ Run from the repository root::
   length 44.5 m in the families (r1, r3) of the paper's table, plus the
   ``smoothest`` plan;
 * ``example_path.png``, ``example_reach.png``: made by the ``ccc-plan`` CLI
-  (``path --plot`` and ``reach --plot``) for the README.
+  (``path --plot`` and ``reach --plot``) for docs/cli.md.
 
 The script prints the reproduced tables (r2 and k against the paper's) so the
 numbers can be compared.
@@ -113,7 +113,7 @@ def example2(out_dir: Path) -> Path:
 
 
 def cli_examples(out_dir: Path) -> list[Path]:
-    """The README's CLI figures: ``ccc-plan path ... --plot`` and ``ccc-plan reach ... --plot``."""
+    """The CLI figures of docs/cli.md: ``ccc-plan path ... --plot`` and ``ccc-plan reach ... --plot``."""
     pose = ["--start", "-3", "1", "0.785398", "--goal", "0", "0", "0"]
     path_png, reach_png = out_dir / "example_path.png", out_dir / "example_reach.png"
     for argv in (["path", *pose, "--length", "7", "--plot", str(path_png)], ["reach", *pose, "--plot", str(reach_png)]):

@@ -5,7 +5,7 @@
 
 The ``*_topic`` arguments remap the node's inputs ``goal_pose`` / ``initialpose`` and its output ``path``
 (relative names resolve in ``namespace``). Next to Nav2, which listens on ``goal_pose`` (bt_navigator) and
-``initialpose`` (AMCL) itself, remap the inputs so one RViz click does not drive both (README, "In a Nav2
+``initialpose`` (AMCL) itself, remap the inputs so one RViz click does not drive both (docs/ros_api.md, "In a Nav2
 system"). Needs the ROS 2 ``launch`` / ``launch_ros`` packages (part of a normal Jazzy install; not on
 PyPI, so `make run` starts the node directly instead).
 """

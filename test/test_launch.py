@@ -29,7 +29,7 @@ pytestmark = pytest.mark.ros
 ROOT = FsPath(__file__).resolve().parent.parent
 LAUNCH_FILE = ROOT / "launch" / "ccc_planner.launch.py"
 PARAMS_FILE = ROOT / "config" / "ccc_planner.yaml"
-#: The launch file's topic arguments and the node topic each remaps (README: "In a Nav2 system").
+#: The launch file's topic arguments and the node topic each remaps (docs/ros_api.md: "In a Nav2 system").
 TOPIC_ARGUMENTS = {"goal_topic": "goal_pose", "initialpose_topic": "initialpose", "path_topic": "path"}
 
 
@@ -214,7 +214,7 @@ def _topics_of(node: CCCPlannerNode) -> set[str]:
 
 def test_launch_topic_arguments_remap_topics_the_node_has(ros: RosEnv) -> None:
     """The topics the launch file offers to remap are the node's own; remapped (as ``ros2 launch`` passes
-    them, ``-r from:=to``) they move, in the node's namespace, and nothing else does (README: Nav2)."""
+    them, ``-r from:=to``) they move, in the node's namespace, and nothing else does (docs/ros_api.md: Nav2)."""
     ns = unique_namespace()
     plain = CCCPlannerNode(context=ros.context, namespace=ns)
     remap_args = [a for topic in TOPIC_ARGUMENTS.values() for a in ("-r", f"{topic}:=ccc_{topic}")]

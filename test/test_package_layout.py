@@ -54,7 +54,7 @@ def test_root_package_xml_is_format3_ament_python_with_runtime_deps():
     for dep in ("rclpy", "geometry_msgs", "nav_msgs", "std_msgs", "visualization_msgs", "diagnostic_msgs",
                 "ccc_planner_msgs"):
         assert dep in exec_deps, dep
-    # what the tests import that rosdep can install (rosbags and ompl are not in rosdep: README)
+    # what the tests import that rosdep can install (rosbags and ompl are not in rosdep: docs/install.md)
     assert {"python3-pytest", "python3-pytest-timeout", "python3-hypothesis", "python3-yaml", "python3-ruamel.yaml",
             "python3-matplotlib"} <= _deps(ROOT / "package.xml", "test_depend")
 
