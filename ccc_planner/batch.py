@@ -23,6 +23,7 @@ import gc
 import multiprocessing
 import os
 import pickle
+import signal
 import threading
 import warnings
 from collections.abc import Callable, Iterable, Iterator, Mapping
@@ -200,13 +201,20 @@ _POOLS: dict[int, ProcessPoolExecutor] = {}
 _POOLS_LOCK = threading.Lock()
 
 
+def _ignore_sigint() -> None:
+    """Start-up of a worker process: Ctrl-C, sent to the whole process group, interrupts the calling process
+    (which ends the workers), not the workers, so none prints a KeyboardInterrupt traceback of its own."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def _process_pool(workers: int) -> ProcessPoolExecutor:
     """The pool of ``workers`` processes, started on first use and kept (shut down at interpreter exit)."""
     with _POOLS_LOCK:
         pool = _POOLS.get(workers)
         if pool is None:
             method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
-            pool = _POOLS[workers] = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context(method))
+            pool = _POOLS[workers] = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context(method),
+                                                         initializer=_ignore_sigint)
         return pool
 
 

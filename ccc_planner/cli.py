@@ -33,7 +33,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import multiprocessing
 import os
 import re
 import select
@@ -655,8 +654,6 @@ def answer_path_chunk(chunk: list[Entry], workers: int = 1, client: object = Non
                 obj = exc
         requests.append(obj)
     todo = [r for r in requests if isinstance(r, dict)]
-    if workers > 1 and len(todo) >= 2 * PROCESS_CHUNK:  # plan_batch will use its worker processes
-        _start_forkserver_ignoring_sigint()
     solved = iter(solve_path_requests(todo, workers, client) if todo else [])
     results = []
     for (ident, _), request in zip(chunk, requests):
@@ -679,23 +676,6 @@ def run_path_batch(args: argparse.Namespace, stdin: IO[str] | IO[bytes] | None, 
             return run_batch(stdin, out, lambda chunk: answer_path_chunk(chunk, workers, client), CHUNK_LINES)
     return run_batch(stdin, out, lambda chunk: answer_path_chunk(chunk, workers),
                      max(CHUNK_LINES, 2 * workers * PROCESS_CHUNK) if workers > 1 else CHUNK_LINES)
-
-
-def _start_forkserver_ignoring_sigint() -> None:
-    """Start multiprocessing's fork server (which starts plan_batch's worker processes) with SIGINT ignored,
-    which it and the workers inherit: Ctrl-C (sent to the whole process group) then stops only this process,
-    which exits 130, and no worker prints a KeyboardInterrupt traceback.  The workers end with it."""
-    if "forkserver" not in multiprocessing.get_all_start_methods():  # plan_batch spawns its workers instead
-        return
-    if threading.current_thread() is not threading.main_thread():  # signal handlers belong to the main thread
-        return
-    from multiprocessing import forkserver
-
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        forkserver.ensure_running()
-    finally:
-        signal.signal(signal.SIGINT, previous)
 
 
 def answer_reach_chunk(chunk: list[Entry]) -> list[dict]:

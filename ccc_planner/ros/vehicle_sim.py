@@ -423,10 +423,10 @@ class VehicleSimNode(Node):
 
 def main(args: Sequence[str] | None = None) -> int:
     """Entry point of ``ccc_vehicle_sim``: spin until SIGINT/SIGTERM (status 0); 1 for an invalid start-up value."""
-    rclpy.init(args=args)
     node = None
     status = 0
     try:
+        rclpy.init(args=args)
         node = VehicleSimNode()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
