@@ -105,12 +105,21 @@ def parameter_problem(name: str, type_: int, value: Any) -> str | None:
     return None
 
 
+def integer_as_double(param: Parameter, declared_type: int | None) -> Parameter:
+    """``param`` with an INTEGER (array) value as the same DOUBLE (array) where the parameter is declared
+    ``declared_type`` (a ``ParameterType`` constant) PARAMETER_DOUBLE (_ARRAY); any other ``param`` unchanged.
+    Used by every node of the package: ``ros2 param set ... 2`` for a double parameter."""
+    if declared_type == ParameterType.PARAMETER_DOUBLE and param.type_ == Parameter.Type.INTEGER:
+        return Parameter(param.name, Parameter.Type.DOUBLE, float(param.value))
+    if declared_type == ParameterType.PARAMETER_DOUBLE_ARRAY and param.type_ == Parameter.Type.INTEGER_ARRAY:
+        return Parameter(param.name, Parameter.Type.DOUBLE_ARRAY, [float(v) for v in param.value])
+    return param
+
+
 def _as_double(param: Parameter) -> Parameter:
     """``param`` with an INTEGER value turned into the same DOUBLE, if the parameter is a declared double."""
     spec = PARAMETERS.get(param.name)
-    if spec is None or spec.type_ != ParameterType.PARAMETER_DOUBLE or param.type_ != Parameter.Type.INTEGER:
-        return param
-    return Parameter(param.name, Parameter.Type.DOUBLE, float(param.value))
+    return param if spec is None else integer_as_double(param, spec.type_)
 
 
 def integers_as_doubles(params: list[Parameter]) -> list[Parameter]:

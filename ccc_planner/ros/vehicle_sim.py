@@ -48,6 +48,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from ccc_planner.errors import InvalidInputError
 from ccc_planner.geometry import Pose
 from ccc_planner.ros import convert
+from ccc_planner.ros.parameters import integer_as_double
 from ccc_planner.tracking import NS_PER_S, Curve, Follower
 
 NODE_NAME = "ccc_vehicle_sim"
@@ -102,13 +103,7 @@ def _descriptor(name: str) -> ParameterDescriptor:
 def _as_declared_type(param: Parameter) -> Parameter:
     """An INTEGER (array) for a double (array) parameter as the same DOUBLE (array)."""
     spec = PARAMETERS.get(param.name)
-    if spec is None:
-        return param
-    if spec[1] == _DOUBLE and param.type_ == Parameter.Type.INTEGER:
-        return Parameter(param.name, Parameter.Type.DOUBLE, float(param.value))
-    if spec[1] == _DOUBLE_ARRAY and param.type_ == Parameter.Type.INTEGER_ARRAY:
-        return Parameter(param.name, Parameter.Type.DOUBLE_ARRAY, [float(v) for v in param.value])
-    return param
+    return param if spec is None else integer_as_double(param, spec[1])
 
 
 def parameter_problem(name: str, value: Any) -> str | None:
