@@ -33,7 +33,7 @@ ENV := source scripts/env.sh &&
 BUILD_ENV := env -u PYTHONPATH -u COLCON_PREFIX_PATH VIRTUAL_ENV=$(CURDIR)/$(VENV) \
 	PATH=$(CURDIR)/$(VENV)/bin:$$PATH AMENT_PREFIX_PATH=$(CURDIR)/$(VENV) CMAKE_PREFIX_PATH=$(CURDIR)/$(VENV)
 
-MSG_SOURCES := $(wildcard ccc_planner_msgs/msg/*.msg ccc_planner_msgs/srv/*.srv) \
+MSG_SOURCES := $(wildcard ccc_planner_msgs/msg/*.msg ccc_planner_msgs/srv/*.srv ccc_planner_msgs/action/*.action) \
 	ccc_planner_msgs/CMakeLists.txt ccc_planner_msgs/package.xml
 PKG_SOURCES := package.xml setup.py setup.cfg resource/ccc_planner \
 	$(wildcard launch/*.launch.py config/*.yaml)

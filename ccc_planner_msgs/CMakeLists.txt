@@ -11,6 +11,7 @@ find_package(std_msgs REQUIRED)
 find_package(geometry_msgs REQUIRED)
 find_package(nav_msgs REQUIRED)
 find_package(builtin_interfaces REQUIRED)
+find_package(action_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/CCCSegment.msg"
@@ -21,7 +22,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "srv/ComputePath.srv"
   "srv/GetReachableLengths.srv"
   "srv/PlanFleet.srv"
-  DEPENDENCIES std_msgs geometry_msgs nav_msgs builtin_interfaces
+  "action/Arrive.action"
+  DEPENDENCIES std_msgs geometry_msgs nav_msgs builtin_interfaces action_msgs
 )
 
 ament_export_dependencies(rosidl_default_runtime)
