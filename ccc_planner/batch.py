@@ -3,16 +3,16 @@
 The reachable sets come from the vectorised Chen et al. computation
 (:func:`ccc_planner.reachability.reachable_intervals`) and the paths from one
 vectorised search over the four terminal-circle families of every query
-(:func:`ccc_planner.solver.choose_paths`).  :func:`ccc_planner.solver.plan`
-runs the same steps for one query on Python floats (:mod:`ccc_planner.scalar`),
+(:func:`ccc_planner.choice.choose_paths`).  :func:`ccc_planner.solver.plan`
+runs the same steps for one query on Python floats (:mod:`ccc_planner.fast`),
 so a batch gives the paths of planning each query alone to round-off; only a
 knife-edge input (where this search itself answers differently when the input
 moves by one ulp) or a tie of the objective can get another, equally valid path.
 
 With ``workers > 1`` the search runs in that many worker processes (numpy holds
 Python's GIL between its calls, so threads barely overlap): each worker sends
-back, per query, the chosen family member (:class:`ccc_planner.solver.MemberChoice`)
-or the error, and this process builds the paths (:func:`ccc_planner.solver.build_choices`)
+back, per query, the chosen family member (:class:`ccc_planner.choice.MemberChoice`)
+or the error, and this process builds the paths (:func:`ccc_planner.choice.build_choices`)
 while the workers search the next chunks.  The paths are the same either way.  With ``client=`` (a Dask
 ``distributed.Client``, an optional dependency) the same chunks run as tasks on a Dask cluster instead.
 """
@@ -33,10 +33,12 @@ from contextlib import contextmanager
 
 import numpy as np
 
+from .choice import MemberChoice, build_choices, choose_paths
 from .errors import CCCPlannerError, InvalidInputError, PlanningFailure, UnreachableLengthError
 from .geometry import TWO_PI, Trajectory
 from .reachability import ACCEPT_TOL, intervals_and_pieces_unchecked, length_intervals
-from .solver import MemberChoice, build_choices, choose_paths, plan, problem_scale, validated_query, with_desired_length
+from .solver import plan, validated_query, with_desired_length
+from .tolerances import problem_scale
 
 BatchResult = Trajectory | CCCPlannerError
 #: Queries solved together: every query is solved independently of the others, so this only trades numpy

@@ -40,9 +40,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import cached_property
+from typing import NamedTuple
 
 import numpy as np
 
+from .families import HALF_PI, POLES
 from .geometry import TWO_PI, Pose, Segment, Trajectory, normal_gap, turning_center
 from .tolerances import (
     ANGLE_SNAP,
@@ -52,10 +54,6 @@ from .tolerances import (
     CURVATURE_SLACK,
     TOUCH_TOL,
 )
-
-HALF_PI = 0.5 * math.pi
-#: Terminal-radius signs (r1, r3) of the four families of the paper's strategies (both searches' order).
-SIGN_PAIRS = ((1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0))
 
 
 def wrap_k(k: np.ndarray | float) -> np.ndarray:
@@ -297,14 +295,14 @@ def _normals(g: FamilyGeometry, ck: np.ndarray, sk: np.ndarray) -> tuple:
     return n1x, n1y, n3x, n3y, w1x, w1y, w3x, w3y, den1
 
 
-#: The straight-line limits k = +-pi/2 (3pi/2 is -pi/2 once round).
-POLES = np.array([-HALF_PI, HALF_PI, 1.5 * math.pi])
+#: :data:`ccc_planner.families.POLES` as an array (3pi/2 is -pi/2 once round).
+POLE_ARRAY = np.array(POLES)
 
 
 def nearest_pole(k: np.ndarray) -> np.ndarray:
     """The straight-line limit (radians) nearest to each k."""
     k = np.asarray(k, dtype=float)
-    return POLES[np.argmin(np.abs(k[..., None] - POLES), axis=-1)]
+    return POLE_ARRAY[np.argmin(np.abs(k[..., None] - POLE_ARRAY), axis=-1)]
 
 
 def evaluate(g: FamilyGeometry, k: np.ndarray, loop1: np.ndarray | bool = False,
@@ -353,13 +351,31 @@ def member_lengths(g: FamilyGeometry, k: np.ndarray, loop1: np.ndarray | bool = 
     :func:`evaluate` (same arguments), without the changeover points and headings a search does not need."""
     with np.errstate(divide="ignore", invalid="ignore"):
         ck, sk, _ = _cos_sin(k, offset)
-        parts = _arcs(g, ck, sk, loop1, loop3)
-    return parts[11], parts[5], parts[7]
+        arcs = _arcs(g, ck, sk, loop1, loop3)
+    return arcs.length, arcs.phi1, arcs.phi3
 
 
-def _arcs(g: FamilyGeometry, ck, sk, loop1, loop3) -> tuple:
-    """Unit normals w1, w3 at c1, c2; middle curvature; arc angles and lengths; total length (inf where
-    the family does not exist or the straight runs backwards)."""
+class _Arcs(NamedTuple):
+    """The arcs of members (arrays): unit normals w1, w3 at c1, c2, middle curvature (1/m), arc angles (radians),
+    arc lengths and total length (metres)."""
+
+    w1x: np.ndarray
+    w1y: np.ndarray
+    w3x: np.ndarray
+    w3y: np.ndarray
+    kappa2: np.ndarray
+    phi1: np.ndarray
+    phi2: np.ndarray
+    phi3: np.ndarray
+    len1: np.ndarray
+    len2: np.ndarray
+    len3: np.ndarray
+    length: np.ndarray
+
+
+def _arcs(g: FamilyGeometry, ck, sk, loop1, loop3) -> _Arcs:
+    """The arcs of the members at cos k, sin k (``inf`` length where the family does not exist or the straight
+    runs backwards)."""
     n1x, n1y, n3x, n3y, w1x, w1y, w3x, w3y, den1 = _normals(g, ck, sk)
     kappa2 = _middle_kappa(g, ck, den1)
     phi1, phi3 = _terminal_arc_angles(g, w1x, w1y, w3x, w3y)
@@ -377,7 +393,7 @@ def _arcs(g: FamilyGeometry, ck, sk, loop1, loop3) -> tuple:
     len3 = g.abs_r3 * phi3
     length = len1 + len2 + len3
     length = np.where(g.exists & np.isfinite(length), length, np.inf)
-    return w1x, w1y, w3x, w3y, kappa2, phi1, phi2, phi3, len1, len2, len3, length
+    return _Arcs(w1x, w1y, w3x, w3y, kappa2, phi1, phi2, phi3, len1, len2, len3, length)
 
 
 def _middle_arc(chx, chy, tx, ty, kappa2, touch):

@@ -33,17 +33,20 @@ from typing import NamedTuple
 import numpy as np
 from scipy.optimize import brentq
 
-from . import scalar
+from . import families
 from .ccc import curvature_limit_parameters, family_geometry, jump_parameters, member_path
 from .errors import PlanningFailure, UnreachableLengthError
+from .fast import ccc as fast_ccc
+from .fast import search as fast_search
 from .geometry import Pose, Trajectory, as_pose, check_supported, nonnegative_finite, positive_finite
 from .reachability import reachable_lengths, snap_length
-from .solver import LENGTH_TOL, plan, problem_scale
+from .solver import plan
+from .tolerances import LENGTH_TOL, problem_scale
 
 __all__ = ["Chain", "Piece", "continuous_chain", "path_on_chain", "plan_continuous", "reachable_interval"]
 
 #: The straight-line limits k (radians) the pieces are cut at and measured from (offsets keep precision there).
-POLES = scalar.POLES
+POLES = families.POLES
 #: The middles of the branches (radians): cut there too, so that every piece lies within pi/2 of the pole its
 #: offsets are measured from (from the far pole, cos k = -sin(offset) loses its precision near the near pole).
 MIDDLES = (0.0, math.pi)
@@ -67,13 +70,13 @@ MAX_PIECES = 10
 
 
 class Piece(NamedTuple):
-    """A stretch of one family ``f`` (``family``: its index in ``scalar.SIGN_PAIRS``) along which l(k) increases:
+    """A stretch of one family ``f`` (``family``: its index in ``families.SIGN_PAIRS``) along which l(k) increases:
     k = pole + offset (radians) from ``off_from`` to ``off_to``; ``loop1``/``loop3`` the loop flags of its
     interval; the lengths (metres) at both ends (one-sided limits; ``len_to`` is ``inf`` at a straight limit
     where the straight would run backwards)."""
 
     family: int
-    f: scalar.Family
+    f: fast_ccc.FamilyGeometry
     pole: float
     off_from: float
     off_to: float
@@ -101,7 +104,7 @@ class _Segment(NamedTuple):
     """A continuous piece of one family between consecutive cut points (offsets from ``pole``, radians)."""
 
     family: int
-    f: scalar.Family
+    f: fast_ccc.FamilyGeometry
     pole: float
     off_lo: float
     off_hi: float
@@ -109,9 +112,9 @@ class _Segment(NamedTuple):
     loop3: bool
 
 
-def _member(seg: _Segment | Piece, offset: float) -> scalar.Member:
+def _member(seg: _Segment | Piece, offset: float) -> fast_ccc.FamilyMember:
     """The member at ``pole + offset`` with the loop flags of ``seg``."""
-    return scalar.evaluate(seg.f, seg.family, seg.pole, offset, seg.loop1, seg.loop3)
+    return fast_ccc.evaluate(seg.f, seg.family, seg.pole, offset, seg.loop1, seg.loop3)
 
 
 def _nearest_pole(k: float) -> float:
@@ -119,11 +122,11 @@ def _nearest_pole(k: float) -> float:
 
 
 def _family_segments(start: Pose, goal: Pose, r_min: float, index: int) -> list[_Segment]:
-    """The pieces of family ``index`` (``scalar.SIGN_PAIRS``, terminal radii +-r_min) where |r2| >= r_min,
+    """The pieces of family ``index`` (``families.SIGN_PAIRS``, terminal radii +-r_min) where |r2| >= r_min,
     cut at k_a, k_b (Lemma on jump discontinuities), the k where |r2| = r_min, the straight limits and the
     middles of the branches."""
-    s1, s3 = scalar.SIGN_PAIRS[index]
-    f = scalar.family(start, goal, s1 * r_min, s3 * r_min)
+    s1, s3 = families.SIGN_PAIRS[index]
+    f = fast_ccc.family_geometry(start, goal, s1 * r_min, s3 * r_min)
     if not f.exists:
         return []
     g = family_geometry(np.array(start, dtype=float), np.array(goal, dtype=float), np.array(s1 * r_min),
@@ -137,7 +140,7 @@ def _family_segments(start: Pose, goal: Pose, r_min: float, index: int) -> list[
             continue
         mid = 0.5 * (lo + hi)
         pole = _nearest_pole(mid)
-        probe = scalar.evaluate(f, index, pole, mid - pole, False, False)
+        probe = fast_ccc.evaluate(f, index, pole, mid - pole, False, False)
         if not (abs(probe.kappa2) * r_min <= 1.0 + 1e-12 and math.isfinite(probe.length)):
             continue  # |r2| < r_min inside (or a backwards straight throughout)
         segments.append(_Segment(index, f, pole, lo - pole, hi - pole, *_loop_flags(f, index, pole, lo - pole,
@@ -145,12 +148,12 @@ def _family_segments(start: Pose, goal: Pose, r_min: float, index: int) -> list[
     return segments
 
 
-def _loop_flags(f: scalar.Family, index: int, pole: float, off_lo: float, off_hi: float) -> tuple[bool, bool]:
+def _loop_flags(f: fast_ccc.FamilyGeometry, index: int, pole: float, off_lo: float, off_hi: float) -> tuple[bool, bool]:
     """Whether the first / last arc angle is a full turn (2 pi, not 0) where it comes out 0 on the piece
     (its one-sided limit at k_a / k_b): read just inside the end where the angle is nearest 0 or 2 pi (the
     angle is continuous on the piece and reaches 0 or 2 pi at one end at most)."""
     inside = LOOP_PROBE * (off_hi - off_lo)
-    probes = [scalar.evaluate(f, index, pole, off, False, False) for off in (off_lo + inside, off_hi - inside)]
+    probes = [fast_ccc.evaluate(f, index, pole, off, False, False) for off in (off_lo + inside, off_hi - inside)]
 
     def full_turn(angles: list[float]) -> bool:
         nearest = min(angles, key=lambda a: min(a, 2.0 * math.pi - a))
@@ -159,8 +162,8 @@ def _loop_flags(f: scalar.Family, index: int, pole: float, off_lo: float, off_hi
     return full_turn([m.phi1 for m in probes]), full_turn([m.phi3 for m in probes])
 
 
-def _same_path(a: scalar.Member, fa: scalar.Family, b: scalar.Member, fb: scalar.Family, tol: float,
-               heading_tol: float) -> bool:
+def _same_path(a: fast_ccc.FamilyMember, fa: fast_ccc.FamilyGeometry, b: fast_ccc.FamilyMember,
+               fb: fast_ccc.FamilyGeometry, tol: float, heading_tol: float) -> bool:
     """Whether two members (of families ``fa``, ``fb``) are the same path: total and terminal arc lengths,
     changeover points and the heading at c1 agree (metres ``tol``, radians ``heading_tol``), and a terminal
     arc that is not empty has the same signed radius (a full loop on the left and on the right circle of a
@@ -195,8 +198,8 @@ def _monotone_stretch(seg: _Segment, off_from: float, off_to: float, len_from: f
     return off_to, len_to
 
 
-def _walk(segments: list[_Segment], ends: list[tuple[scalar.Member, scalar.Member]], index: int, enter_hi: bool,
-          hi: float, tol: float, heading_tol: float, visited: frozenset) -> tuple[list[Piece], bool]:
+def _walk(segments: list[_Segment], ends: list[tuple[fast_ccc.FamilyMember, fast_ccc.FamilyMember]], index: int,
+          enter_hi: bool, hi: float, tol: float, heading_tol: float, visited: frozenset) -> tuple[list[Piece], bool]:
     """Depth-first: the pieces from segment ``index`` (entered at its high end if ``enter_hi``) to a length
     >= ``hi`` and ``True``; where no continuation gets there, the one reaching the longest length and
     ``False`` (no pieces if l(k) decreases from the entry)."""
@@ -226,7 +229,7 @@ def _walk(segments: list[_Segment], ends: list[tuple[scalar.Member, scalar.Membe
     return best, False
 
 
-def _entries(segments: list[_Segment], ends: list[tuple[scalar.Member, scalar.Member]], length: float,
+def _entries(segments: list[_Segment], ends: list[tuple[fast_ccc.FamilyMember, fast_ccc.FamilyMember]], length: float,
              tol: float) -> list[tuple[int, bool]]:
     """Where a chain may start at ``length`` metres: the ends of pieces of that length, then (appended to
     ``segments`` and ``ends`` as new pieces) the first member of that length inside pieces along which the
@@ -252,7 +255,7 @@ def _entries(segments: list[_Segment], ends: list[tuple[scalar.Member, scalar.Me
 @functools.lru_cache(maxsize=64)
 def continuous_chain(start: Pose, goal: Pose, r_min: float, lo: float, hi: float) -> Chain:
     """The continuous deformation (:class:`Chain`) of the reachable interval ``[lo, hi]`` (metres; ``hi`` may be
-    ``inf``) of a validated, non-coincident pair: the first chain, in family order (``scalar.SIGN_PAIRS``) then
+    ``inf``) of a validated, non-coincident pair: the first chain, in family order (``families.SIGN_PAIRS``) then
     k order, from a member of length ``lo`` along which l(k) increases to ``hi``.  Where none gets to ``hi``
     (the deformation ends at a full loop at k_a / k_b, or at |r2| = r_min), the chain reaching farthest, then
     again from a member of the length it reached (a jump of the path there, listed in ``Chain.jumps``).
@@ -260,7 +263,7 @@ def continuous_chain(start: Pose, goal: Pose, r_min: float, lo: float, hi: float
     scale = problem_scale(start, goal, lo if math.isinf(hi) else hi, r_min)
     tol = SAME_PATH_TOL * scale
     heading_tol = SAME_PATH_TOL * scale / r_min
-    segments = [seg for index in range(len(scalar.SIGN_PAIRS)) for seg in _family_segments(start, goal, r_min, index)]
+    segments = [seg for index in range(len(families.SIGN_PAIRS)) for seg in _family_segments(start, goal, r_min, index)]
     ends = [(_member(seg, seg.off_lo), _member(seg, seg.off_hi)) for seg in segments]
     pieces: list[Piece] = []
     jumps: list[float] = []
@@ -339,9 +342,10 @@ def path_on_chain(chain: Chain, length: float, desired_length: float | None = No
     offsets += [off for off, end in ((piece.off_from, piece.len_from), (piece.off_to, piece.len_to))
                 if abs(end - length) <= ftol]  # a root 1e-11 from the pole has a middle arc snapped to a straight
     member = next((m for m in (_member(piece, off) for off in offsets)
-                   if scalar.is_candidate(piece.f, m, length, r, ftol) and scalar.is_well_formed(piece.f, m, ftol)),
+                   if fast_search.is_candidate(piece.f, m, length, r, ftol)
+                   and fast_search.is_well_formed(piece.f, m, ftol)),
                   None)
     if member is None:
         raise PlanningFailure(f"the continuous deformation gave no valid path of length {length!r} m from "
                               f"{tuple(start)} to {tuple(goal)} (r_min {r!r})")
-    return member_path(scalar.path_row(piece.f, member), r, length if desired_length is None else desired_length)
+    return member_path(fast_ccc.path_row(piece.f, member), r, length if desired_length is None else desired_length)

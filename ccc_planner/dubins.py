@@ -22,9 +22,9 @@ are invariant under translation. Degenerate cases are handled on purpose:
 
 ``scale`` is ``max(r_min, |b - a|)`` in metres throughout.
 
-Public API: ``DubinsPath``, ``dubins_candidates``, ``shortest_path`` (scalar) and
-``candidate_segment_lengths``, ``shortest_lengths`` (with ``return_words``: the words)
-(vectorised, pure numpy, same formulas as the scalar version).
+Public API: ``DubinsPath``, ``dubins_candidates``, ``shortest_path`` (one pair: the pieces from the float
+twin :mod:`ccc_planner.fast.dubins`) and ``candidate_segment_lengths``, ``shortest_lengths`` (with
+``return_words``: the words) (vectorised, pure numpy, the same formulas).
 """
 
 from __future__ import annotations
@@ -37,6 +37,8 @@ from typing import NamedTuple
 import numpy as np
 
 from .errors import InvalidInputError
+from .families import CANDIDATE_NAMES, TURN_SIGN, WORDS
+from .fast import dubins as fast_dubins
 from .geometry import (
     MAX_UNREDUCED_HEADING,
     TWO_PI,
@@ -46,22 +48,12 @@ from .geometry import (
     arc_segment,
     as_number,
     as_pose,
-    heading_on_circle,
     normal_gap,
     positive_finite,
     reduced_heading,
     straight_segment,
-    turning_center,
-    unsigned_angle,
 )
 from .tolerances import ANGLE_SNAP, EXIST_SLACK, LENGTH_SNAP, TIE_TOL
-
-#: The six Dubins words, in the order used for tie-breaking and word indices.
-WORDS: tuple[str, ...] = ("LSL", "RSR", "LSR", "RSL", "LRL", "RLR")
-#: Candidate names of the vectorised API (both CCC solutions of each word).
-CANDIDATE_NAMES: tuple[str, ...] = ("LSL", "RSR", "LSR", "RSL", "LRL_short", "LRL_long", "RLR_short", "RLR_long")
-
-_TURN_SIGN = {"L": 1.0, "R": -1.0}
 
 
 @dataclass(frozen=True)
@@ -109,7 +101,7 @@ class DubinsPath:
         return self.word[1] == "S"
 
     def _signed_radius(self, letter: str) -> float | None:
-        return None if letter == "S" else _TURN_SIGN[letter] * self.r_min
+        return None if letter == "S" else TURN_SIGN[letter] * self.r_min
 
     def segments(self) -> tuple[Segment, ...]:
         """The non-empty pieces, built from ``start`` (a degenerate LSL with zero arcs is one ``S``)."""
@@ -142,111 +134,20 @@ class DubinsPath:
             length=math.fsum(s.length for s in segs),
             desired_length=self.length if desired_length is None else float(desired_length),
             r_min=self.r_min,
-            r1=_TURN_SIGN[self.word[0]] * self.r_min,
+            r1=TURN_SIGN[self.word[0]] * self.r_min,
             r2=math.inf if middle is None else middle,
-            r3=_TURN_SIGN[self.word[2]] * self.r_min,
+            r3=TURN_SIGN[self.word[2]] * self.r_min,
             k=math.nan,
             changeover_points=changeovers,
         )
 
 
 # ----------------------------------------------------------------------------------------------
-# scalar construction
-
-
-def _local_poses(start: Pose, goal: Pose) -> tuple[Pose, Pose]:
-    """Both poses with the start position moved to the origin (headings unchanged)."""
-    return Pose(0.0, 0.0, start.theta), Pose(goal.x - start.x, goal.y - start.y, goal.theta)
-
-
-def _centre_vector(a: Pose, b: Pose, r1: float, r3: float
-                   ) -> tuple[tuple[float, float], tuple[float, float], tuple[float, float], float]:
-    """Centres c1 (at ``a``, radius ``r1``) and c3 = c1 + v (at ``b``, ``r3``), v and |v| (metres).
-
-    ``v = (b - a) + r1 (n(beta) - n(alpha)) + (r3 - r1) n(beta)`` with the
-    difference of the unit normals by half angles, so ``v`` keeps its full
-    relative precision when the two circles (nearly) coincide.
-    """
-    c1 = turning_center(a, r1)
-    gap_x, gap_y, _ = normal_gap(a.theta, b.theta)
-    vx = (b.x - a.x) - r1 * gap_x - (r3 - r1) * math.sin(b.theta)
-    vy = (b.y - a.y) - r1 * gap_y + (r3 - r1) * math.cos(b.theta)
-    return c1, (c1[0] + vx, c1[1] + vy), (vx, vy), math.hypot(vx, vy)
-
-
-def _inner_tangent_squared(a: Pose, b: Pose, r1: float) -> float:
-    """|c3 - c1|^2 - 4 r^2 (m^2) for r3 = -r1 (LSR / RSL), without cancellation.
-
-    With w = b - a and s = n(alpha) + n(beta): |w - r1 s|^2 - 4 r^2 =
-    |w|^2 - 2 r1 w.s - 4 r^2 sin^2(h), h = (beta - alpha) / 2.
-    """
-    sin_h = normal_gap(a.theta, b.theta)[2]
-    wx, wy = b.x - a.x, b.y - a.y
-    sx = -(math.sin(a.theta) + math.sin(b.theta))
-    sy = math.cos(a.theta) + math.cos(b.theta)
-    return wx * wx + wy * wy - 2.0 * r1 * (wx * sx + wy * sy) - 4.0 * r1 * r1 * sin_h * sin_h
-
-
-def _csc_lengths(word: str, a: Pose, b: Pose, r: float, scale: float) -> tuple[float, float, float] | None:
-    """Piece lengths (metres) of the CSC word, or ``None`` if it does not exist.
-
-    The straight leaves circle 1 with heading ``phi``; with ``n(phi)`` the left
-    normal, ``c3 - c1 = d u(phi) + (s3 - s1) r n(phi)``.
-    """
-    s1, s3 = _TURN_SIGN[word[0]], _TURN_SIGN[word[2]]
-    _, _, (vx, vy), dist = _centre_vector(a, b, s1 * r, s3 * r)
-    if s1 == s3:
-        if dist <= LENGTH_SNAP * scale:
-            straight, phi = 0.0, a.theta
-        else:
-            straight, phi = dist, math.atan2(vy, vx)
-    else:
-        if dist < 2.0 * r * (1.0 - EXIST_SLACK):
-            return None
-        straight = math.sqrt(max(_inner_tangent_squared(a, b, s1 * r), 0.0))
-        phi = math.atan2(vy, vx) - math.atan2(2.0 * s3 * r, straight)
-        if straight <= LENGTH_SNAP * scale:
-            straight = 0.0
-    eta = unsigned_angle(s1 * (phi - a.theta))
-    zeta = unsigned_angle(s3 * (b.theta - phi))
-    return eta * r, straight, zeta * r
-
-
-def _ccc_lengths(word: str, a: Pose, b: Pose, r: float, scale: float) -> list[tuple[float, float, float]]:
-    """Piece lengths (metres) of both CCC solutions, shorter first; ``[]`` if the word does not exist.
-
-    The middle centre is at distance ``2 r`` from both terminal centres (circle
-    intersection); coincident terminal circles leave it undetermined and the
-    word is reported as not existing.
-    """
-    s = _TURN_SIGN[word[0]]
-    c1, c3, (vx, vy), dist = _centre_vector(a, b, s * r, s * r)
-    if dist <= LENGTH_SNAP * scale or dist > 4.0 * r * (1.0 + EXIST_SLACK):
-        return []
-    vx, vy = vx / dist, vy / dist
-    height = math.sqrt(max(4.0 * r * r - 0.25 * dist * dist, 0.0))
-    mx, my = 0.5 * (c1[0] + c3[0]), 0.5 * (c1[1] + c3[1])
-    solutions = []
-    for side in (1.0, -1.0):
-        c2 = (mx - side * height * vy, my + side * height * vx)
-        t1 = (0.5 * (c1[0] + c2[0]), 0.5 * (c1[1] + c2[1]))
-        t3 = (0.5 * (c3[0] + c2[0]), 0.5 * (c3[1] + c2[1]))
-        th1 = heading_on_circle(c1, s * r, t1)
-        th3 = heading_on_circle(c3, s * r, t3)
-        eta = unsigned_angle(s * (th1 - a.theta))
-        mu = unsigned_angle(-s * (th3 - th1))
-        zeta = unsigned_angle(s * (b.theta - th3))
-        solutions.append((eta * r, mu * r, zeta * r))
-    solutions.sort(key=math.fsum)  # stable: side +1 first on a tie
-    return solutions
+# one pair (the pieces from the float twin, ccc_planner.fast.dubins)
 
 
 def _validated(start: object, goal: object, r_min: object) -> tuple[Pose, Pose, float]:
     return as_pose(start, "start"), as_pose(goal, "goal"), positive_finite(r_min, "r_min")
-
-
-def _scale(start: Pose, goal: Pose, r_min: float) -> float:
-    return max(r_min, math.hypot(goal.x - start.x, goal.y - start.y))
 
 
 def dubins_candidates(start: Pose, goal: Pose, r_min: float) -> list[DubinsPath]:
@@ -260,32 +161,17 @@ def dubins_candidates(start: Pose, goal: Pose, r_min: float) -> list[DubinsPath]
         InvalidInputError: a NaN / infinite coordinate or ``r_min <= 0``.
     """
     start, goal, r_min = _validated(start, goal, r_min)
-    return paths_of_pieces(candidate_pieces(start, goal, r_min), start, goal, r_min)
+    return paths_of_pieces(fast_dubins.candidate_pieces(start, goal, r_min), start, goal, r_min)
 
 
 def paths_of_pieces(pieces: list[tuple[int, tuple[float, float, float]]], start: Pose, goal: Pose, r_min: float
                     ) -> list[DubinsPath]:
     """The :class:`DubinsPath` of every (index into ``CANDIDATE_NAMES``, piece lengths) of
-    :func:`candidate_pieces`."""
+    :func:`ccc_planner.fast.dubins.candidate_pieces`."""
     out = []
     for index, lengths in pieces:
         word, _, variant = CANDIDATE_NAMES[index].partition("_")
         out.append(DubinsPath(word, lengths, r_min, start, goal, variant))
-    return out
-
-
-def candidate_pieces(start: Pose, goal: Pose, r_min: float) -> list[tuple[int, tuple[float, float, float]]]:
-    """The piece lengths (metres) of every candidate that exists, with its index into ``CANDIDATE_NAMES``, in
-    that order: :func:`dubins_candidates` of validated input without building the paths."""
-    a, b = _local_poses(start, goal)
-    scale = _scale(start, goal, r_min)
-    out = []
-    for index, word in enumerate(WORDS[:4]):
-        lengths = _csc_lengths(word, a, b, r_min, scale)
-        if lengths is not None:
-            out.append((index, lengths))
-    for index, word in ((4, "LRL"), (6, "RLR")):
-        out += [(index + i, lengths) for i, lengths in enumerate(_ccc_lengths(word, a, b, r_min, scale))]
     return out
 
 
@@ -294,15 +180,15 @@ def shortest_path(start: Pose, goal: Pose, r_min: float) -> DubinsPath:
     start, goal, r_min = _validated(start, goal, r_min)
     candidates = dubins_candidates(start, goal, r_min)
     best = min(c.length for c in candidates)
-    tol = TIE_TOL * _scale(start, goal, r_min)
+    tol = TIE_TOL * fast_dubins.dubins_scale(start, goal, r_min)
     return next(c for c in candidates if c.length <= best + tol)
 
 
 # ----------------------------------------------------------------------------------------------
-# vectorised construction (pure numpy; mirrors the scalar functions above)
+# vectorised construction (pure numpy; the float twin is ccc_planner.fast.dubins)
 
 
-def _unsigned_angle_np(angle: np.ndarray) -> np.ndarray:
+def _unsigned_angle(angle: np.ndarray) -> np.ndarray:
     a = angle - TWO_PI * np.floor(angle * (1.0 / TWO_PI))  # faster than np.mod; same to round-off
     return np.where((a >= TWO_PI - ANGLE_SNAP) | (a < ANGLE_SNAP), 0.0, a)
 
@@ -379,13 +265,13 @@ class _LocalPairs(NamedTuple):
 
     def centre_vector(self, r1: np.ndarray, r3: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``v = c3 - c1`` (metres) of the turning circles of signed radii ``r1`` at the start and
-        ``r3`` at the goal, computed without cancellation (see :func:`_centre_vector`)."""
+        ``r3`` at the goal, computed without cancellation (as ``ccc_planner.fast.dubins``)."""
         vx = self.bx - r1 * self.normal_gap[0] + (r3 - r1) * self.nb[0]
         vy = self.by - r1 * self.normal_gap[1] + (r3 - r1) * self.nb[1]
         return vx, vy
 
     def inner_tangent_squared(self, r1: np.ndarray) -> np.ndarray:
-        """|c3 - c1|^2 - 4 r^2 (m^2) for r3 = -r1, without cancellation (see :func:`_inner_tangent_squared`)."""
+        """|c3 - c1|^2 - 4 r^2 (m^2) for r3 = -r1, without cancellation (as ``ccc_planner.fast.dubins``)."""
         sx, sy = self.na[0] + self.nb[0], self.na[1] + self.nb[1]
         return (self.bx * self.bx + self.by * self.by - 2.0 * r1 * (self.bx * sx + self.by * sy)
                 - 4.0 * r1 * r1 * self.sin_h_squared)
@@ -393,11 +279,11 @@ class _LocalPairs(NamedTuple):
 
 def _word_signs(words: tuple[str, ...], position: int) -> np.ndarray | float:
     """Turn signs (+1 left, -1 right) of letter ``position`` of ``words``: a (W, 1) column (a float for one word)."""
-    signs = [_TURN_SIGN[w[position]] for w in words]
+    signs = [TURN_SIGN[w[position]] for w in words]
     return signs[0] if len(signs) == 1 else np.array(signs)[:, None]
 
 
-def _csc_np(words, local, r, scale):
+def _csc_lengths(words, local, r, scale):
     """Piece lengths (W, 3, N) of CSC ``words`` (a word or a tuple of them, all ``s1 == s3`` or all
     ``s1 != s3``), nan where a word does not exist.  Several words at once compute exactly what one at a
     time would (the same elementwise operations), with fewer numpy calls."""
@@ -418,8 +304,8 @@ def _csc_np(words, local, r, scale):
         straight = np.sqrt(np.maximum(local.inner_tangent_squared(s1 * r), 0.0))
         phi = np.arctan2(vy, vx) - np.arctan2(2.0 * s3 * r, straight)
         straight = np.where(straight <= LENGTH_SNAP * scale, 0.0, straight)
-    eta = _unsigned_angle_np(s1 * (phi - ath)) * r
-    zeta = _unsigned_angle_np(s3 * (bth - phi)) * r
+    eta = _unsigned_angle(s1 * (phi - ath)) * r
+    zeta = _unsigned_angle(s3 * (bth - phi)) * r
     shape = (len(words), r.shape[-1])
     out = np.empty((len(words), 3, r.shape[-1]))
     out[:, 0], out[:, 1], out[:, 2] = eta, straight, zeta  # broadcast on assignment
@@ -428,7 +314,7 @@ def _csc_np(words, local, r, scale):
     return out
 
 
-def _ccc_np(words, local, r, scale):
+def _ccc_lengths(words, local, r, scale):
     """Piece lengths (W, 2, 3, N) of both solutions of CCC ``words`` (a word or a tuple; shorter first),
     nan where a word does not exist."""
     words = (words,) if isinstance(words, str) else tuple(words)
@@ -445,9 +331,9 @@ def _ccc_np(words, local, r, scale):
     e1x, e1y = 0.5 * vx - side * height * vy, 0.5 * vy + side * height * vx
     th1 = np.arctan2(s * e1x, -s * e1y)
     th3 = np.arctan2(s * (e1x - vx), -s * (e1y - vy))
-    eta = _unsigned_angle_np(s * (th1 - ath)) * r
-    mu = _unsigned_angle_np(-s * (th3 - th1)) * r
-    zeta = _unsigned_angle_np(s * (bth - th3)) * r
+    eta = _unsigned_angle(s * (th1 - ath)) * r
+    mu = _unsigned_angle(-s * (th3 - th1)) * r
+    zeta = _unsigned_angle(s * (bth - th3)) * r
     sols = np.empty((2, len(words), 3, r.shape[-1]))
     sols[:, :, 0], sols[:, :, 1], sols[:, :, 2] = eta, mu, zeta  # broadcast on assignment
     first, second = sols[0], sols[1]
@@ -465,21 +351,21 @@ def candidate_segment_lengths(starts: object, goals: object, r_min: object) -> n
     Axis 0 follows ``CANDIDATE_NAMES``; axis 1 is (first arc, middle piece, last arc).
     ``starts`` and ``goals`` are ``(N, 3)`` arrays of poses; ``r_min`` a scalar or ``(N,)`` (metres).
     """
-    return candidate_pieces_np(*validated_arrays(starts, goals, r_min))
+    return candidate_pieces(*validated_arrays(starts, goals, r_min))
 
 
-def scale_np(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
+def dubins_scale(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
     """The Dubins scale ``max(r_min, |b - a|)`` (metres) of N validated pairs (rows as ``validated_arrays``)."""
     return np.maximum(r, np.hypot(q[:, 0] - p[:, 0], q[:, 1] - p[:, 1]))
 
 
-def candidate_pieces_np(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
+def candidate_pieces(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
     """``candidate_segment_lengths`` for validated arrays (:func:`validated_arrays`): pieces (8, 3, N), metres."""
     local = _LocalPairs.of(p, q)
-    scale = scale_np(p, q, r)
+    scale = dubins_scale(p, q, r)
     n = r.shape[0]
-    parts = [_csc_np(WORDS[0:2], local, r, scale), _csc_np(WORDS[2:4], local, r, scale),
-             _ccc_np(WORDS[4:6], local, r, scale).reshape(4, 3, n)]  # LSL RSR | LSR RSL | LRL RLR x short, long
+    parts = [_csc_lengths(WORDS[0:2], local, r, scale), _csc_lengths(WORDS[2:4], local, r, scale),
+             _ccc_lengths(WORDS[4:6], local, r, scale).reshape(4, 3, n)]  # LSL RSR | LSR RSL | LRL RLR x short, long
     return np.concatenate(parts, axis=0)
 
 
@@ -508,9 +394,9 @@ def shortest_lengths(starts: object, goals: object, r_min: object, return_words:
         return_words: also return the ``(N,)`` int array of word indices into ``WORDS``.
     """
     p, q, r = validated_arrays(starts, goals, r_min)
-    parts = [pick_shortest(candidate_pieces_np(p[i:i + SHORTEST_CHUNK], q[i:i + SHORTEST_CHUNK],
+    parts = [pick_shortest(candidate_pieces(p[i:i + SHORTEST_CHUNK], q[i:i + SHORTEST_CHUNK],
                                               r[i:i + SHORTEST_CHUNK]).sum(axis=1),
-                            scale_np(p[i:i + SHORTEST_CHUNK], q[i:i + SHORTEST_CHUNK], r[i:i + SHORTEST_CHUNK]))
+                            dubins_scale(p[i:i + SHORTEST_CHUNK], q[i:i + SHORTEST_CHUNK], r[i:i + SHORTEST_CHUNK]))
              for i in range(0, max(len(r), 1), SHORTEST_CHUNK)]
     index, best = (parts[0] if len(parts) == 1 else
                    (np.concatenate([x for x, _ in parts]), np.concatenate([y for _, y in parts])))

@@ -30,6 +30,10 @@ Reachable lengths (metres):
 Every ``>=`` test above is made with a relative tolerance ``GE_TOL`` (1e-12):
 ``x >= t`` is taken as ``x >= t * (1 - GE_TOL)``, so boundary cases computed with
 round-off land in the larger, gap-free set.
+
+One pair (:func:`reachable_lengths`) is classified on floats by the twin :mod:`ccc_planner.fast.reachability`
+(:mod:`ccc_planner.fast.dubins` for its Dubins candidates); N pairs (:func:`reachable_intervals`) vectorised,
+by :func:`classify`.
 """
 
 from __future__ import annotations
@@ -43,15 +47,17 @@ from typing import NamedTuple
 import numpy as np
 
 from .dubins import (
-    CANDIDATE_NAMES,
     DubinsPath,
     candidate_pieces,
-    candidate_pieces_np,
+    dubins_scale,
     paths_of_pieces,
     pick_shortest,
-    scale_np,
     validated_arrays,
 )
+from .families import CANDIDATE_NAMES
+from .fast import dubins as fast_dubins
+from .fast import reachability as fast_reachability
+from .fast.reachability import Classification
 from .geometry import (
     MAX_LENGTH_RATIO,
     MAX_OFFSET_RATIO,
@@ -60,7 +66,6 @@ from .geometry import (
     Pose,
     as_pose,
     check_supported,
-    coincident,
     coincident_np,
     positive_finite,
 )
@@ -70,7 +75,6 @@ from .tolerances import (
     EMPTY_MIDDLE_TOL,
     GE_TOL,
     SAME_PATH_TOL,
-    TIE_TOL,
 )
 
 SET_NAMES: tuple[str, ...] = ("O1", "O2", "O3", "O4", "O5")
@@ -132,8 +136,6 @@ class Reachability:
         }
 
 
-
-
 def reachable_lengths(start: Pose, goal: Pose, r_min: float = 1.0) -> Reachability:
     """The reachable-length set of Chen et al. for the pair ``(start, goal)``.
 
@@ -178,20 +180,21 @@ def uncached_reachable_lengths(start: Pose, goal: Pose, r_min: float
                                ) -> tuple[Reachability, tuple[DubinsPath, ...]]:
     """:func:`reachable_lengths` of validated input and its Dubins candidates, not cached (for searches over
     r_min that would only flush the cache)."""
-    pieces = candidate_pieces(start, goal, r_min)
+    pieces = fast_dubins.candidate_pieces(start, goal, r_min)
     candidates = tuple(paths_of_pieces(pieces, start, goal, r_min))
-    return _reachability_of(start, goal, r_min, _classify(start, goal, r_min, pieces), candidates), candidates
+    classification = fast_reachability.classify(start, goal, r_min, pieces)
+    return _reachability_of(start, goal, r_min, classification, candidates), candidates
 
 
 def reachable_intervals_of(start: Pose, goal: Pose, r_min: float) -> tuple[tuple[float, float], ...]:
     """``reachable_lengths(start, goal, r_min).intervals`` (metres) of validated input, without the
     :class:`Reachability` and its Dubins paths (a search over r_min asks for thousands)."""
-    pieces = candidate_pieces(start, goal, r_min)
-    v = _classify(start, goal, r_min, pieces)
+    pieces = fast_dubins.candidate_pieces(start, goal, r_min)
+    v = fast_reachability.classify(start, goal, r_min, pieces)
     return _class_intervals(math.fsum(dict(pieces)[v.shortest_index]), v, r_min)
 
 
-def _class_intervals(l_m: float, v: _Classification, r_min: float) -> tuple[tuple[float, float], ...]:
+def _class_intervals(l_m: float, v: Classification, r_min: float) -> tuple[tuple[float, float], ...]:
     """The set (metres) of a classified pair with shortest length ``l_m``: [l_m, inf) but for the classes
     with a gap (see :func:`length_intervals`)."""
     if CLASS_NAMES[v.class_code] not in ("coincident", "Oc"):
@@ -199,18 +202,7 @@ def _class_intervals(l_m: float, v: _Classification, r_min: float) -> tuple[tupl
     return length_intervals(l_m, v.l1, v.l2, v.has_gap, CLASS_NAMES[v.class_code] == "coincident", r_min)
 
 
-class _Classification(NamedTuple):
-    """One pair's row of :class:`ReachableIntervals`, as Python scalars."""
-
-    l1: float
-    l2: float
-    has_gap: bool
-    class_code: int
-    sets: tuple[bool, ...]
-    shortest_index: int
-
-
-def _reachability_of(start: Pose, goal: Pose, r_min: float, v: _Classification,
+def _reachability_of(start: Pose, goal: Pose, r_min: float, v: Classification,
                      candidates: Sequence[DubinsPath]) -> Reachability:
     word, _, variant = CANDIDATE_NAMES[v.shortest_index].partition("_")
     shortest = next(c for c in candidates if c.word == word and c.variant == variant)
@@ -223,107 +215,6 @@ def _reachability_of(start: Pose, goal: Pose, r_min: float, v: _Classification,
     if cls == "coincident":
         return Reachability(cls, (), shortest, l_m, l_m, TWO_PI * r_min, intervals, r_min)
     return Reachability("Oc", (), shortest, l_m, max(v.l1, l_m), v.l2, intervals, r_min)
-
-
-def _classify(start: Pose, goal: Pose, r: float, existing: Sequence[tuple[int, tuple[float, float, float]]]
-              ) -> _Classification:
-    """The class, sets O1-O5 and Chen's l1, l2 of one pair (metres) from the piece lengths of its Dubins
-    candidates (``existing``: (index into ``CANDIDATE_NAMES``, pieces) of the words that exist): the steps
-    of the vectorised :func:`intervals_and_pieces_unchecked` on Python floats (a numpy call costs more than a float
-    operation many times over, and one pair needs few operations).  A missing word has no pieces (``nan``)."""
-    nan = math.nan
-    pieces = [(nan, nan, nan)] * len(CANDIDATE_NAMES)
-    for index, lengths in existing:
-        pieces[index] = lengths
-    totals = [p0 + p1 + p2 for p0, p1, p2 in pieces]
-    finite = [math.inf if t != t else t for t in totals]
-    scale = max(r, math.hypot(goal.x - start.x, goal.y - start.y))
-    l_m = min(finite)
-    index = next(i for i, t in enumerate(finite) if t <= l_m + TIE_TOL * scale)
-    index = _prefer_csc_over_artefact_1(pieces, finite, index, l_m, r, scale)
-    best = pieces[index]
-    path_scale = max(1.0, r, l_m)
-    eps = SAME_PATH_TOL * path_scale
-    as_csc, two_arc = _two_arc_as_csc_1(best, index, r, eps)
-    csc = index < 4 or two_arc
-    sets = (_ge(as_csc[0] / r, math.pi), _ge(as_csc[2] / r, math.pi), _ge(as_csc[1], 4.0 * r),
-            _ge(_centre_distance(start, goal, -r), 4.0 * r), _ge(_centre_distance(start, goal, r), 4.0 * r))
-    sets = tuple(held and csc for held in sets)
-    at_start = coincident(start, goal, r)
-    in_o = any(sets)
-    in_oc = csc and not in_o and not at_start
-    class_code = 0 if at_start else (1 if not csc else (2 if in_o else 3))
-    if not (in_oc or at_start):
-        return _Classification(nan, nan, False, class_code, sets, index)
-    compressed = [_compressed(i, p, eps) for i, p in enumerate(pieces)]
-    short_rows, long_rows = (_LRL_SHORT, _RLR_SHORT), (_LRL_SHORT + 1, _RLR_SHORT + 1)
-    # a short CCC word that degenerates into a CSC path is that path, not a CCC; an empty middle arc means the
-    # terminal circles coincide (goal on the start's circle): the word is then one circle's arc
-    empty_middle = [pieces[i][1] <= EMPTY_MIDDLE_TOL * path_scale for i in short_rows]
-    short_totals = []
-    for i, empty in zip(short_rows, empty_middle):
-        is_csc = empty or any(_same_path(compressed[i], compressed[j], eps) and math.isfinite(totals[j])
-                              for j in range(4))
-        short_totals.append(-math.inf if totals[i] != totals[i] or is_csc else totals[i])
-    l1 = max(max(short_totals), l_m)
-    on_circle = any(empty_middle)
-    duplicate = [_same_path(compressed[i], compressed[index], eps) for i in range(len(pieces))]
-    for j in range(4):
-        duplicate[j] = duplicate[j] or (on_circle and totals[j] <= l_m + EMPTY_MIDDLE_TOL * path_scale)
-    others = [totals[j] for j in range(4) if not (totals[j] != totals[j] or j == index or duplicate[j])]
-    others += [totals[j] for j in long_rows if not (totals[j] != totals[j] or duplicate[j])]
-    l2 = min([l_m + TWO_PI * r, *others])
-    if at_start:
-        l1, l2 = l_m, TWO_PI * r
-    return _Classification(l1, l2, l1 < l2, class_code, sets, index)
-
-
-_LRL_SHORT, _RLR_SHORT = CANDIDATE_NAMES.index("LRL_short"), CANDIDATE_NAMES.index("RLR_short")
-#: Letter codes of the pieces of every candidate, in ``CANDIDATE_NAMES`` order (as ``_CANDIDATE_CODES``).
-_CODES = tuple(tuple("LRS".index(ch) + 1.0 for ch in name[:3]) for name in CANDIDATE_NAMES)
-
-
-def _ge(value: float, threshold: float) -> bool:
-    return value >= threshold * (1.0 - GE_TOL)
-
-
-def _centre_distance(p: Pose, q: Pose, signed_radius: float) -> float:
-    """Distance (metres) between the turning centres of ``signed_radius`` at ``p`` and ``q``."""
-    dx = (q.x - p.x) - signed_radius * (math.sin(q.theta) - math.sin(p.theta))
-    dy = (q.y - p.y) + signed_radius * (math.cos(q.theta) - math.cos(p.theta))
-    return math.hypot(dx, dy)
-
-
-def _compressed(index: int, pieces: tuple[float, float, float], eps: float
-                ) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    """(letter codes, lengths) of the pieces of candidate ``index`` longer than ``eps`` (metres), in order,
-    padded with zeros to three (see :func:`_compressed_np`; a missing word has none)."""
-    kept = [(code, p) for code, p in zip(_CODES[index], pieces) if p > eps]
-    codes, lengths = zip(*(kept + [(0.0, 0.0)] * (3 - len(kept))))
-    return codes, lengths
-
-
-def _same_path(a: tuple, b: tuple, eps: float) -> bool:
-    """Whether two compressed candidates are the very same path: same letters, lengths within ``eps``."""
-    return a[0] == b[0] and all(abs(x - y) <= eps for x, y in zip(a[1], b[1]))
-
-
-def _prefer_csc_over_artefact_1(pieces: list, totals: list[float], index: int, l_m: float, r: float,
-                                scale: float) -> int:
-    """:func:`_prefer_csc_over_artefact` of one pair (``totals``: ``inf`` for missing words)."""
-    if index < 4 or not pieces[index][1] < math.pi * r * (1 - ARTEFACT_TOL):
-        return index
-    near = [j for j in range(4) if totals[j] <= l_m + ARTEFACT_TOL * scale]
-    return near[0] if near else index
-
-
-def _two_arc_as_csc_1(best: tuple[float, float, float], index: int, r: float, eps: float
-                      ) -> tuple[tuple[float, float, float], bool]:
-    """:func:`_two_arc_as_csc` of one pair."""
-    first_empty, last_empty = best[0] <= eps, best[2] <= eps
-    if not (index >= 4 and best[1] < math.pi * r * (1 - ARTEFACT_TOL) and (first_empty or last_empty)):
-        return best, False
-    return ((best[1], 0.0, best[2]) if first_empty else (best[0], 0.0, best[1])), True
 
 
 def length_intervals(l_m: float, l1: float, l2: float, has_gap: bool, coincident: bool, r_min: float
@@ -383,11 +274,11 @@ class ReachableIntervals(NamedTuple):
     shortest_index: np.ndarray
 
 
-def _ge_np(value: np.ndarray, threshold) -> np.ndarray:
+def _ge(value: np.ndarray, threshold) -> np.ndarray:
     return value >= threshold * (1.0 - GE_TOL)
 
 
-def _centre_distance_np(p: np.ndarray, q: np.ndarray, signed_radius: np.ndarray) -> np.ndarray:
+def _centre_distance(p: np.ndarray, q: np.ndarray, signed_radius: np.ndarray) -> np.ndarray:
     dx = (q[:, 0] - p[:, 0]) - signed_radius * (np.sin(q[:, 2]) - np.sin(p[:, 2]))
     dy = (q[:, 1] - p[:, 1]) + signed_radius * (np.cos(q[:, 2]) - np.cos(p[:, 2]))
     return np.hypot(dx, dy)
@@ -400,7 +291,7 @@ _LETTER_CODES = {"L": 1.0, "R": 2.0, "S": 3.0}
 _CANDIDATE_CODES = np.array([[_LETTER_CODES[ch] for ch in name[:3]] for name in CANDIDATE_NAMES])
 
 
-def _compressed_np(pieces: np.ndarray, eps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _compressed(pieces: np.ndarray, eps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Non-empty (letter code, length) pieces of every candidate shifted to the front: two (8, 3, N) arrays.
 
     ``pieces`` is (8, 3, N) (``nan`` where a word does not exist: no piece is present then).
@@ -413,7 +304,7 @@ def _compressed_np(pieces: np.ndarray, eps: np.ndarray) -> tuple[np.ndarray, np.
     return codes, lengths
 
 
-def _same_path_np(codes: np.ndarray, lengths: np.ndarray, ref_codes: np.ndarray, ref_lengths: np.ndarray,
+def _same_path(codes: np.ndarray, lengths: np.ndarray, ref_codes: np.ndarray, ref_lengths: np.ndarray,
                   eps: np.ndarray) -> np.ndarray:
     """Which compressed candidates (..., 3, N) are the very same path as the reference (3, N) (vectorised
     path comparison): same letters and piece lengths within ``eps`` (metres)."""
@@ -453,10 +344,17 @@ def _check_supported_rows(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> None:
 def intervals_and_pieces_unchecked(p: np.ndarray, q: np.ndarray, r: np.ndarray
                                    ) -> tuple[ReachableIntervals, np.ndarray]:
     """:func:`reachable_intervals_and_pieces` of validated (N, 3), (N, 3), (N,) float arrays."""
+    pieces = candidate_pieces(p, q, r)
+    return classify(p, q, r, pieces), pieces
+
+
+def classify(p: np.ndarray, q: np.ndarray, r: np.ndarray, pieces: np.ndarray) -> ReachableIntervals:
+    """The class, sets O1-O5 and Chen's l1, l2 (metres) of N validated pairs (rows as
+    :func:`ccc_planner.dubins.validated_arrays`) from the piece lengths (8, 3, N) of their Dubins candidates
+    (``nan`` where a word does not exist); the float twin is :func:`ccc_planner.fast.reachability.classify`."""
     n = p.shape[0]
-    pieces = candidate_pieces_np(p, q, r)
     totals = pieces.sum(axis=1)
-    scale = scale_np(p, q, r)
+    scale = dubins_scale(p, q, r)
     index, l_m = pick_shortest(totals, scale)
     index = _prefer_csc_over_artefact(pieces, totals, index, l_m, r, scale)
     best = pieces[index, :, np.arange(n)]  # (N, 3)
@@ -466,11 +364,11 @@ def intervals_and_pieces_unchecked(p: np.ndarray, q: np.ndarray, r: np.ndarray
     csc = (index < 4) | two_arc
     sets = np.stack(
         [
-            _ge_np(as_csc[:, 0] / r, math.pi),
-            _ge_np(as_csc[:, 2] / r, math.pi),
-            _ge_np(as_csc[:, 1], 4.0 * r),
-            _ge_np(_centre_distance_np(p, q, -r), 4.0 * r),
-            _ge_np(_centre_distance_np(p, q, r), 4.0 * r),
+            _ge(as_csc[:, 0] / r, math.pi),
+            _ge(as_csc[:, 2] / r, math.pi),
+            _ge(as_csc[:, 1], 4.0 * r),
+            _ge(_centre_distance(p, q, -r), 4.0 * r),
+            _ge(_centre_distance(p, q, r), 4.0 * r),
         ],
         axis=1,
     ) & csc[:, None]
@@ -480,13 +378,13 @@ def intervals_and_pieces_unchecked(p: np.ndarray, q: np.ndarray, r: np.ndarray
     class_code = np.where(coincident, 0, np.where(~csc, 1, np.where(in_o, 2, 3)))
     if not (in_oc | coincident).any():  # no pair has a gap: l1 and l2 do not apply (nan below anyway)
         nan = np.full(n, np.nan)
-        return ReachableIntervals(l_m, nan, nan.copy(), np.zeros(n, dtype=bool), class_code, sets, index), pieces
+        return ReachableIntervals(l_m, nan, nan.copy(), np.zeros(n, dtype=bool), class_code, sets, index)
 
     short_rows = [CANDIDATE_NAMES.index("LRL_short"), CANDIDATE_NAMES.index("RLR_short")]
     long_rows = [CANDIDATE_NAMES.index("LRL_long"), CANDIDATE_NAMES.index("RLR_long")]
-    codes, lengths = _compressed_np(pieces, eps)
+    codes, lengths = _compressed(pieces, eps)
     # a short CCC word that degenerates into a CSC path is that path, not a CCC
-    same = _same_path_np(codes[short_rows][:, None], lengths[short_rows][:, None], codes[None, :4],
+    same = _same_path(codes[short_rows][:, None], lengths[short_rows][:, None], codes[None, :4],
                          lengths[None, :4], eps)  # (2, 4, N)
     short_is_csc = (same & np.isfinite(totals[:4])).any(axis=1)
     # an empty middle arc means the terminal circles coincide (goal on the start's circle): the word is
@@ -496,7 +394,7 @@ def intervals_and_pieces_unchecked(p: np.ndarray, q: np.ndarray, r: np.ndarray
     short_totals = np.where(np.isnan(totals[short_rows]) | short_is_csc, -np.inf, totals[short_rows])
     l1 = np.maximum(short_totals.max(axis=0), l_m)
     cols = np.arange(n)
-    duplicate = _same_path_np(codes, lengths, codes[index, :, cols].T, lengths[index, :, cols].T, eps)
+    duplicate = _same_path(codes, lengths, codes[index, :, cols].T, lengths[index, :, cols].T, eps)
     # a pair classified as "goal on the start's circle" (an empty short middle arc, above) keeps that pair's
     # gap: a CSC word as long as l_m to the same tolerance is that one arc too (e.g. L + 1e-8 R), not a path
     # of Chen's lemma that would close the gap
@@ -511,10 +409,7 @@ def intervals_and_pieces_unchecked(p: np.ndarray, q: np.ndarray, r: np.ndarray
     l1 = np.where(coincident, l_m, l1)
     l2 = np.where(coincident, TWO_PI * r, l2)
     has_gap = (coincident | in_oc) & (l1 < l2)
-    return ReachableIntervals(l_m, l1, l2, has_gap, class_code, sets, index), pieces
-
-
-
+    return ReachableIntervals(l_m, l1, l2, has_gap, class_code, sets, index)
 
 
 def _two_arc_as_csc(best: np.ndarray, index: np.ndarray, r: np.ndarray, eps: np.ndarray):
@@ -529,8 +424,6 @@ def _two_arc_as_csc(best: np.ndarray, index: np.ndarray, r: np.ndarray, eps: np.
     shifted[:, 0] = np.where(first_empty, best[:, 1], best[:, 0])
     shifted[:, 2] = np.where(first_empty, best[:, 2], best[:, 1])
     return np.where(two_arc[:, None], shifted, best), two_arc
-
-
 
 
 def _prefer_csc_over_artefact(pieces, totals, index, l_m, r, scale) -> np.ndarray:

@@ -24,13 +24,16 @@ import math
 
 import numpy as np
 
-from . import scalar
+from . import families
 from .ccc import assemble, family_geometry, jump_parameters, member_path
 from .continuation import reachable_interval
 from .errors import InvalidInputError, PlanningFailure
+from .fast import ccc as fast_ccc
+from .fast import search as fast_search
 from .geometry import TWO_PI, Pose, Segment, Trajectory, arc_segment, straight_segment
 from .sampling import sample_trajectory
-from .solver import LENGTH_TOL, plan_all, problem_scale
+from .solver import plan_all
+from .tolerances import LENGTH_TOL, problem_scale
 
 __all__ = ["HAUSDORFF_SAMPLES", "closest_point", "distances_to_path", "family_of", "hausdorff_distance",
            "plan_nearest", "remainder", "same_family_member"]
@@ -43,7 +46,7 @@ REPLAN_GRID_POINTS = 16
 REPLAN_SUBDIVISIONS = 4
 #: A member is the remainder when its length and changeover points agree to this fraction of the scale.
 SAME_MEMBER_TOL = 1e-9
-_POLES = scalar.POLES
+_POLES = families.POLES
 
 
 def _closest_on_segment(seg: Segment, x: float, y: float) -> tuple[float, float]:
@@ -139,9 +142,9 @@ def _branch(k: float) -> str:
     return "right" if -0.5 * math.pi <= (k + 0.5 * math.pi) % TWO_PI - 0.5 * math.pi < 0.5 * math.pi else "left"
 
 
-def _at(f: scalar.Family, k: float, loop1: bool, loop3: bool) -> scalar.Member:
+def _at(f: fast_ccc.FamilyGeometry, k: float, loop1: bool, loop3: bool) -> fast_ccc.FamilyMember:
     pole = min(_POLES, key=lambda p: abs(k - p))
-    return scalar.evaluate(f, 0, pole, k - pole, loop1, loop3)
+    return fast_ccc.evaluate(f, 0, pole, k - pole, loop1, loop3)
 
 
 def _same_pieces(p: Trajectory, q: Trajectory, tol: float) -> bool:
@@ -151,7 +154,7 @@ def _same_pieces(p: Trajectory, q: Trajectory, tol: float) -> bool:
         for s, t in zip(p.segments, q.segments))
 
 
-def _remainder_k(f: scalar.Family, rest: Trajectory, k_ref: float, r_min: float, tol: float
+def _remainder_k(f: fast_ccc.FamilyGeometry, rest: Trajectory, k_ref: float, r_min: float, tol: float
                  ) -> tuple[float, bool, bool]:
     """The k (radians) and loop flags of the member of ``f`` that is the remainder ``rest``: the previous k
     (new start on the first arc), k_a (on the middle arc) or k_b; ``k_ref`` when none is."""
@@ -165,7 +168,7 @@ def _remainder_k(f: scalar.Family, rest: Trajectory, k_ref: float, r_min: float,
         if math.isfinite(k):
             m = _at(f, k, loop1, loop3)
             if abs(m.length - rest.length) <= tol and _same_pieces(
-                    member_path(scalar.path_row(f, m), r_min, m.length), rest, tol):
+                    member_path(fast_ccc.path_row(f, m), r_min, m.length), rest, tol):
                 return k, loop1, loop3
     return k_ref, loop1, loop3
 
@@ -181,20 +184,20 @@ def same_family_member(start: Pose, goal: Pose, length: float, r_min: float, ref
     rest = remainder(reference, start[:2])
     scale = problem_scale(start, goal, length, r_min)
     ftol = LENGTH_TOL * scale
-    f = scalar.family(start, goal, reference.r1, reference.r3)
+    f = fast_ccc.family_geometry(start, goal, reference.r1, reference.r3)
     if not f.exists:
         return None
     k0, loop1, loop3 = _remainder_k(f, rest, reference.k, r_min, SAME_MEMBER_TOL * scale)
     branch = _branch(k0)
     m = _at(f, k0, loop1, loop3)
-    if scalar.is_candidate(f, m, length, r_min, ftol) and scalar.is_well_formed(f, m, ftol):
-        return member_path(scalar.path_row(f, m), r_min, length)  # no change of length: the remainder itself
+    if fast_search.is_candidate(f, m, length, r_min, ftol) and fast_search.is_well_formed(f, m, ftol):
+        return member_path(fast_ccc.path_row(f, m), r_min, length)  # no change of length: the remainder itself
     grid = np.linspace(-0.5 * math.pi, 1.5 * math.pi, REPLAN_GRID_POINTS + 1).tolist()
     fractions = (np.arange(1, REPLAN_SUBDIVISIONS) / REPLAN_SUBDIVISIONS).tolist()
-    found = [member for bucket in scalar.family_search(f, 0, length, r_min, ftol, sorted(set(grid) | set(_POLES)),
-                                                       fractions) for member in bucket]
-    paths = [member_path(scalar.path_row(f, member), r_min, length) for member in found
-             if _branch(member.k) == branch and scalar.is_well_formed(f, member, ftol)]
+    found = [member for _, member in fast_search.solve_families([f], length, r_min, ftol,
+                                                                 sorted(set(grid) | set(_POLES)), fractions)]
+    paths = [member_path(fast_ccc.path_row(f, member), r_min, length) for member in found
+             if _branch(member.k) == branch and fast_search.is_well_formed(f, member, ftol)]
     if len(paths) <= 1:
         return paths[0] if paths else None
     return min(paths, key=lambda p: (hausdorff_distance(p, rest), p.k))

@@ -1,12 +1,15 @@
 """Every numerical tolerance of the planner's core, in one place.
 
 Each is named once here, with what it bounds and its unit or the scale it is relative to; the modules import
-them from here (their old homes re-export them by that import, e.g. ``solver.LENGTH_TOL``).  "Scale" is the
-problem's scale ``max(1, |AB|, L, r_min)`` in metres (``solver.problem_scale``) unless said otherwise.
+them from here.  "Scale" is the problem's scale ``max(1, |AB|, L, r_min)`` in metres (:func:`problem_scale`)
+unless said otherwise.
 Changing a value changes the planner's answers: ``test/test_golden.py`` records them bit for bit.
 """
 
 from __future__ import annotations
+
+import math
+from collections.abc import Sequence
 
 # --- lengths and the reachable set (Chen et al., Theorem 1 and the classes O1-O5) ----------------------------
 #: Relative length tolerance of the returned paths (x scale, metres; the tests ask for 1e-9).
@@ -35,7 +38,7 @@ COINCIDENT_TOL = 5e-10
 #: searching the families, whose k is undefined there (``geometry.identical_poses``).  Much tighter than
 #: ``COINCIDENT_TOL`` on purpose: between the two, the family search still finds paths ending exactly at the
 #: goal (also of lengths below 2 pi r_min where l_m is round-off), which the coincident paths would not;
-#: they serve those pairs only as the solver's last resort (``solver``'s nearly-coincident paths, within
+#: they serve those pairs only as the solver's last resort (``candidates.nearly_coincident_paths``, within
 #: 5 ``LENGTH_TOL`` of the problem's scale, so that they end within the length tolerance of the goal).
 IDENTICAL_POSE_TOL = 1e-12
 #: The vectorised prefilter of ``geometry.identical_poses`` (``identical_poses_np``) is this many times wider, so
@@ -66,7 +69,7 @@ COS_K_ZERO = 4e-15
 #: An end arc angle this close to 0 or 2 pi (radians) may snap to 0 inside its k-interval: its loop flag counts.
 LOOP_MARGIN = 1e-6
 
-# --- the CCC families (ccc.py, scalar.py; the paper's Section 3 geometry) --------------------------------------
+# --- the CCC families (ccc.py, fast/ccc.py; the paper's Section 3 geometry) ---------------------------------
 #: |d(o1, o3) / 2 - |r3 - r1| / 2| within this of max(max |r|, d / 2) (relative) is the Circle-Circle limit
 #: (b_bar = 0).
 CIRCLE_LIMIT_TOL = 1e-13
@@ -81,7 +84,7 @@ CURVATURE_SLACK = 1e-9
 #: an end loop of radius r_min x (1 - this) counts as radius r_min.
 CURVATURE_LIMIT_SLACK = 1e-12
 
-# --- the searches and the objectives (solver.py, scalar.py; the paper's Table and strategies) -----------------
+# --- the searches and the objectives (search.py, fast/search.py, objectives.py; the paper's Table) -----------
 #: Curvatures (1/m) within this fraction of the larger of two are the same in the objectives (both searches'):
 #: a join between them is no changeover (two arcs of one radius to a few ulps, which round-off alone tells apart).
 CHANGEOVER_TOL = 1e-9
@@ -96,7 +99,7 @@ PRECISE_FRACTION = 1e-2
 #: Decimals (of 1/m and m) the objectives compare peak curvature, curvature jump and radius to: members equal
 #: to that are ties, broken by family and k, whichever search found them.
 KEY_DECIMALS = 9
-#: ``solver.largest_radius`` stops when the length lies this close (relative to scale) to an end of the set:
+#: ``smoothest.largest_radius`` stops when the length lies this close (relative to scale) to an end of the set:
 #: a tenth of the 1e-12 length precision, so the Dubins path at that end is a path of the length.
 RADIUS_DEPTH_TOL = 1e-13
 #: ... or when its bracket of radii is this narrow (relative to the radius): a few ulps.
@@ -111,3 +114,22 @@ SAMPLE_SNAP = 1e-9
 #: Samples closer than this (relative to the path's scale max(1, |AB|, length, r_min); at most half the step)
 #: are merged, the later kept (a boundary over a grid point, the end over both): no near-duplicate poses.
 MERGE_GAP = 1e-9
+
+# --- arriving on time (arrival.py) ------------------------------------------------------------------------------
+#: A decrease of the vehicle's distance to the goal below this (metres, relative to max(1, goal_tolerance)) is
+#: round-off, no progress: a vehicle standing at its goal has stopped getting closer (its arrival is detected).
+ARRIVAL_DISTANCE_TOL = 1e-9
+#: ... as is a decrease below this fraction of the way the plan's speed covers between two odometries: the vehicle
+#: stands at the goal and its odometry's noise (a few millimetres) moves it closer and back (dimensionless).
+ARRIVAL_STANDING_FRACTION = 0.1
+
+# --- paths read back (geometry.trajectory_from_dict: a reference path from JSON or a message) ------------------
+#: A segment of a path read back must start within this of where the previous one ends (position in metres and
+#: heading in radians, relative to max(1, the path's length)), and an arc's length must equal |r| x angle to it:
+#: the text of a printed path (17 significant digits) is far closer; more is a different or an edited path.
+READBACK_TOL = 1e-6
+
+
+def problem_scale(start: Sequence[float], goal: Sequence[float], length: float, r_min: float) -> float:
+    """The problem's scale ``max(1, |AB|, L, r_min)`` (metres) that the relative tolerances above multiply."""
+    return max(1.0, math.dist(start[:2], goal[:2]), length, r_min)

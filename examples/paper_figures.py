@@ -24,10 +24,10 @@ import math
 from collections.abc import Sequence
 from pathlib import Path
 
-from ccc_planner import cli, plan, plan_all, shortest_path, solver
+from ccc_planner import candidates, cli, plan, plan_all, shortest_path
 from ccc_planner.geometry import Pose, Trajectory
 from ccc_planner.plotting import plot_paths
-from ccc_planner.solver import FINE_GRID_POINTS
+from ccc_planner.search import FINE_GRID_POINTS
 
 R_MIN = 1.0
 ORIGIN = (0.0, 0.0, 0.0)
@@ -57,7 +57,7 @@ def family_paths(start: Sequence[float], goal: Sequence[float], length: float, r
                  r1: float, r3: float) -> list[Trajectory]:
     """Every valid member of the family (r1, r3) (metres) of the given length (metres), found by the
     solver's own family search (all branches, near-pole cuts)."""
-    return solver.family_paths(Pose(*start), Pose(*goal), length, r_min, [r1], [r3], grid=FINE_GRID_POINTS)
+    return candidates.family_paths(Pose(*start), Pose(*goal), length, r_min, [r1], [r3], grid=FINE_GRID_POINTS)
 
 
 def nearest_k(paths: Sequence[Trajectory], k: float) -> Trajectory | None:

@@ -34,8 +34,8 @@ from validator import check_path, geometry_differences
 from ccc_planner import plan, reachable_lengths
 from ccc_planner.batch import plan_batch
 from ccc_planner.errors import InvalidInputError, UnreachableLengthError
+from ccc_planner.objectives import paper_key as _paper_key
 from ccc_planner.reachability import CLASS_NAMES, reachable_intervals
-from ccc_planner.solver import _paper_key
 
 FUZZ = settings(derandomize=True, deadline=None, max_examples=40, phases=[Phase.explicit, Phase.generate],
                 database=None)

@@ -12,7 +12,7 @@ from validator import assert_valid_path, check_path, path_differences
 
 from ccc_planner import InvalidInputError, UnreachableLengthError, plan, plan_all, reachable_lengths
 from ccc_planner.batch import plan_batch
-from ccc_planner.solver import family_paths
+from ccc_planner.candidates import family_paths
 
 EX1_A, ORIGIN = (-3.0, 1.0, math.pi / 4), (0.0, 0.0, 0.0)
 EX2_A = (-30.0, 10.0, 0.714)
@@ -272,7 +272,8 @@ def test_smoothest_radius_is_the_largest_that_reaches_the_length(a, b, r, extra)
     """``largest_radius`` is where the length leaves the reachable sets: reachable at rho, not a little above;
     the smoothest path's smallest radius is rho, and no candidate of ``plan_all`` has a larger one."""
     from ccc_planner.geometry import Pose
-    from ccc_planner.solver import LARGEST_RADIUS_FACTOR, largest_radius, problem_scale
+    from ccc_planner.smoothest import LARGEST_RADIUS_FACTOR, largest_radius
+    from ccc_planner.tolerances import problem_scale
 
     length = reachable_lengths(a, b, r).nearest_above(reachable_lengths(a, b, r).l_m + extra)
     rho = largest_radius(Pose(*a), Pose(*b), length, r)

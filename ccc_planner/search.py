@@ -1,0 +1,326 @@
+"""Root-finding l(k) = L over many CCC families at once (paper Section 6, vectorised).
+
+The Theorems on CCC elongation (on the set O and on O^c) make every length of the reachable set the length of
+a member of a family with terminal radii r1, r3.  Each family's length l(k) is searched numerically:
+
+1. :func:`cut_points`: k in [-pi/2, 3pi/2) is cut wherever l(k) may be discontinuous or its curvature bound
+   may change -- the straight limits k = +-pi/2 (Corollary: a straight middle), the jumps k_a, k_b (Lemma on
+   jump discontinuities), the k where |r2| = r_min -- plus a uniform grid;
+2. :func:`solve_families`: on each piece where |r2| >= r_min, l(k) is continuous: exact matches at its ends
+   (which include the Dubins paths and the full-loop limits at the jumps) are kept, and l(k) = L is
+   root-found between sign changes (regula falsi, Anderson-Bjoerck), every member kept only if it is a true
+   solution (length, curvature bound, joins).
+
+The float twin of one query is :mod:`ccc_planner.fast.search` (the same steps on Python floats).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from .ccc import (
+    FamilyGeometry,
+    FamilyMember,
+    consistency_error,
+    curvature_limit_parameters,
+    evaluate,
+    jump_parameters,
+    loop_flags,
+    member_lengths,
+    middle_curvature,
+    nearest_pole,
+)
+from .families import HALF_PI
+from .geometry import TWO_PI
+from .tolerances import (
+    BRACKET_FLOOR,
+    CURVATURE_LIMIT_SLACK,
+    CURVATURE_SLACK,
+    HEADING_TOL_FLOOR,
+    LOOP_MARGIN,
+    ROOT_TOL_FRACTION,
+    TWO_ULPS,
+)
+
+__all__ = ["FINE_GRID_POINTS", "GRID_POINTS", "SUBDIVISIONS", "Solutions", "cut_points", "fixed_cut_list",
+           "fixed_cut_points", "interior_fraction_list", "interior_fractions", "solve_families"]
+
+
+#: Uniform cut points of the first search.  The other cut points (k_a, k_b, |r2| = r_min, the straight
+#: limits) already split l(k) into pieces without hidden root pairs in practice: over 3 000 random cases 8,
+#: 16, 24, 32 and 48 points find the same best member (bench/fuzz checks the rest); a query the first
+#: search cannot serve is searched again on ``FINE_GRID_POINTS`` with points towards the straight limits.
+GRID_POINTS = 8
+
+
+FINE_GRID_POINTS = 768
+
+
+#: Sub-brackets each sign change of l(k) - L is cut into before root-finding (hidden root pairs).
+SUBDIVISIONS = 4
+
+
+def _near_pole_points(g: FamilyGeometry, r_min: np.ndarray) -> np.ndarray:
+    """k (F, 192) approaching each straight-line limit where |r2| - |r1| ~ c_bar / |cos k| passes
+    geometric multiples of r_min: resolves members within ~c_bar / r_min of a pole (tiny d(o1, o3))."""
+    multiples = np.geomspace(1e-6, 1e6, 48)
+    offset = np.arcsin(np.clip(g.c_bar[:, None] / (r_min[:, None] * multiples), 0.0, 1.0))
+    poles = (-HALF_PI, HALF_PI, HALF_PI, 1.5 * math.pi)
+    sides = (1.0, -1.0, 1.0, -1.0)
+    return np.concatenate([p + side * offset for p, side in zip(poles, sides)], axis=1)
+
+
+def cut_points(g: FamilyGeometry, r_min: np.ndarray, grid: int, near_poles: bool = False) -> np.ndarray:
+    """Sorted k (F, P) cutting each family's k-circle into continuous pieces."""
+    n = g.r1.shape[0]
+    k_a, k_b = jump_parameters(g)
+    parts = [k_a[:, None], k_b[:, None], curvature_limit_parameters(g, r_min)]
+    if near_poles:
+        parts.append(_near_pole_points(g, r_min))
+    extra = np.concatenate(parts, axis=1)
+    extra = np.where(np.isfinite(extra), extra, -HALF_PI)
+    fixed = fixed_cut_points(grid)
+    pts = np.concatenate([np.broadcast_to(fixed, (n, fixed.size)), extra], axis=1)
+    return np.sort(pts, axis=1)
+
+
+@functools.lru_cache(maxsize=8)
+def fixed_cut_points(grid: int) -> np.ndarray:
+    """The ``grid`` uniform cut points in [-pi/2, 3pi/2) and the straight limits (radians), read-only."""
+    straight_k = np.array([-HALF_PI, HALF_PI, 1.5 * math.pi])
+    base = np.linspace(-HALF_PI, 1.5 * math.pi, grid + 1)
+    base = base[~np.isin(base, straight_k)]  # the straight limits once (no duplicates)
+    points = np.concatenate([base, straight_k])
+    points.setflags(write=False)
+    return points
+
+
+@functools.lru_cache(maxsize=8)
+def fixed_cut_list(grid: int) -> list[float]:
+    return fixed_cut_points(grid).tolist()
+
+
+@functools.lru_cache(maxsize=4)
+def interior_fractions(parts: int) -> np.ndarray:
+    """1/parts, 2/parts, ... (parts - 1)/parts, read-only."""
+    t = np.linspace(0.0, 1.0, parts + 1)[1:-1]
+    t.setflags(write=False)
+    return t
+
+
+@functools.lru_cache(maxsize=4)
+def interior_fraction_list(parts: int) -> list[float]:
+    return interior_fractions(parts).tolist()
+
+
+def _valid(m: FamilyMember, g: FamilyGeometry, r_min: np.ndarray, slack: float) -> np.ndarray:
+    return g.exists & np.isfinite(m.length) & (np.abs(m.kappa2) * r_min <= 1.0 + slack)
+
+
+def _well_formed(m: FamilyMember, g: FamilyGeometry, ftol: np.ndarray) -> np.ndarray:
+    """The member's pieces really meet at its joins: to 1/10 of the length tolerance (metres)
+    and of the heading tolerance that implies on the terminal circles (radians)."""
+    position, heading = consistency_error(g, m)
+    radius = np.maximum(g.abs_r1, g.abs_r3)
+    return (position <= 0.1 * ftol) & (heading <= np.maximum(HEADING_TOL_FLOOR, 0.1 * ftol / radius))
+
+
+def _approach_pole(g: FamilyGeometry, pole, off_lo, off_hi, loop1, loop3, target, pole_at_hi):
+    """Offsets from the pole where l > target, moving the infinite end towards the pole."""
+    width = off_hi - off_lo
+    best = np.full(off_lo.shape, np.nan)
+    f_best = np.full(off_lo.shape, np.nan)
+    for exponent in range(1, 40):
+        d = width * 10.0 ** (-exponent)
+        off = np.where(pole_at_hi, off_hi - d, off_lo + d)
+        f = member_lengths(g, pole, loop1, loop3, off)[0] - target
+        take = np.isnan(f_best) & np.isfinite(f) & (f > 0)
+        best = np.where(take, off, best)
+        f_best = np.where(take, f, f_best)
+        if not np.isnan(f_best).any():
+            break
+    return best, f_best
+
+
+# hand-written, not scipy.optimize.elementwise.find_root: measurably faster here, and it takes the one-sided
+# lengths at the bracket ends (loop flags at k_a, k_b) as given, which find_root would evaluate again
+def _regula_falsi(g: FamilyGeometry, pole, a, b, fa, fb, loop1, loop3, target, ftol) -> tuple[np.ndarray, FamilyMember]:
+    """Vectorised regula falsi with the Anderson-Bjoerck weighting on offsets from ``pole``, bisecting
+    when a secant step leaves the bracket and every 8th step.
+
+    Returns the offsets and the members evaluated there (the last evaluation is at the returned offsets).
+
+    A bracket that ends at the straight-line limit (offset 0) is searched in the signed square of the
+    offset: the straight is a stationary point of l (l ~ l0 + c offset^2 there), where a secant in the
+    offset itself creeps along the flat side (up to 13 steps instead of 3-4).
+    """
+    square = (a == 0.0) | (b == 0.0)
+    a, b = np.where(square, a * np.abs(a), a), np.where(square, b * np.abs(b), b)
+    c = 0.5 * (a + b)
+    done = np.zeros(a.shape, dtype=bool)
+    for it in range(200):
+        denom = fb - fa
+        with np.errstate(over="ignore", invalid="ignore"):  # a non-finite secant step is replaced by bisection
+            rf = np.where(denom != 0, (a * fb - b * fa) / np.where(denom != 0, denom, 1.0), 0.5 * (a + b))
+        bad = ~((rf > np.minimum(a, b)) & (rf < np.maximum(a, b))) | (it % 8 == 7)
+        c = np.where(done, c, np.where(bad, 0.5 * (a + b), rf))
+        offset = np.where(square, np.copysign(np.sqrt(np.abs(c)), c), c)
+        m = evaluate(g, pole, loop1, loop3, offset)
+        fc = m.length - target
+        collapsed = np.abs(b - a) <= np.maximum(TWO_ULPS * np.abs(c), BRACKET_FLOOR)
+        done = done | (np.abs(fc) <= ROOT_TOL_FRACTION * ftol) | collapsed
+        if done.all():
+            break
+        # the root lies between b and c: a <- b; else it stays in [a, c]: weight fa down (Anderson-Bjoerck)
+        cross = np.sign(fc) != np.sign(fb)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            weight = 1.0 - fc / fb
+        weight = np.where(weight > 0.0, weight, 0.5)
+        live = ~done
+        a, fa = np.where(live & cross, b, a), np.where(live, np.where(cross, fb, fa * weight), fa)
+        b, fb = np.where(live, c, b), np.where(live, fc, fb)
+    return offset, m
+
+
+def _end_lengths(length, phi1, phi3, g: FamilyGeometry, loop1: np.ndarray, loop3: np.ndarray) -> np.ndarray:
+    """Lengths (metres) at interval ends with the interval's loop flags (one-sided limits at k_a, k_b)."""
+    extra1 = np.where(loop1 & (phi1 == 0.0), TWO_PI * g.abs_r1, 0.0)
+    extra3 = np.where(loop3 & (phi3 == 0.0), TWO_PI * g.abs_r3, 0.0)
+    return length + extra1 + extra3
+
+
+def _loop_flags(g: FamilyGeometry, mid: np.ndarray, phi1: np.ndarray, phi3: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Per interval (F, P - 1): is the first/last arc a near-full loop (angle > pi at the midpoint)?
+
+    The flags only matter where an angle is 0: at the jump k_a / k_b, which is a cut point, so at an
+    interval end.  ``phi1``, ``phi3`` are the angles at the (F, P) cut points; midpoints are evaluated
+    only in the intervals with an end angle within ``LOOP_MARGIN`` of 0 or 2 pi.
+    """
+    def near_zero(phi):
+        edge = (phi < LOOP_MARGIN) | (phi > TWO_PI - LOOP_MARGIN)
+        return edge[:, :-1] | edge[:, 1:]
+
+    loop1, loop3 = np.zeros(mid.shape, dtype=bool), np.zeros(mid.shape, dtype=bool)
+    idx = np.nonzero(near_zero(phi1) | near_zero(phi3))
+    if idx[0].size:
+        loop1[idx], loop3[idx] = loop_flags(_take2(g, idx), mid[idx])
+    return loop1, loop3
+
+
+def _subdivide(g: FamilyGeometry, pole, lo, hi, f_lo, f_hi, loop1, loop3, target, parts: int = SUBDIVISIONS):
+    """Split brackets (offsets from ``pole``) into ``parts``; keep every sub-bracket with a sign change."""
+    off = lo[:, None] + (hi - lo)[:, None] * interior_fractions(parts)
+    f = member_lengths(g.expanded(), pole[:, None], loop1[:, None], loop3[:, None], off)[0] - target[:, None]
+    offs = np.concatenate([lo[:, None], off, hi[:, None]], axis=1)
+    fs = np.concatenate([f_lo[:, None], f, f_hi[:, None]], axis=1)
+    change = np.isfinite(fs[:, :-1]) & np.isfinite(fs[:, 1:]) & (np.sign(fs[:, :-1]) * np.sign(fs[:, 1:]) < 0)
+    row, col = np.nonzero(change)
+    return row, offs[row, col], offs[row, col + 1], fs[row, col], fs[row, col + 1]
+
+
+class Solutions(NamedTuple):
+    """Members found by :func:`solve_families`: family index, k = pole + offset (radians), loop flags."""
+
+    family: np.ndarray
+    pole: np.ndarray
+    offset: np.ndarray
+    loop1: np.ndarray
+    loop3: np.ndarray
+
+    @staticmethod
+    def concatenate(parts: list[Solutions]) -> Solutions:
+        return Solutions(*(np.concatenate([p[i] for p in parts]) for i in range(5)))
+
+
+def solve_families(g: FamilyGeometry, target: np.ndarray, r_min: np.ndarray, ftol: np.ndarray,
+                    grid: int = GRID_POINTS, near_poles: bool = False) -> tuple[Solutions, FamilyMember]:
+    """All members of families ``g`` (1-D, F of them) with length ``target`` (metres), and those members
+    evaluated (the very values ``evaluate(g.take(s.family), s.pole, s.loop1, s.loop3, s.offset)`` gives).
+
+    ``target``, ``r_min``, ``ftol`` broadcast against the F families.  ``grid``
+    uniform cut points, plus with ``near_poles`` geometric ones towards k = +-pi/2.
+    """
+    target, r_min, ftol = (_broadcast_float(v, g.r1.shape) for v in (target, r_min, ftol))
+    pts = cut_points(g, r_min, grid, near_poles)
+    lo, hi = pts[:, :-1], pts[:, 1:]
+    gg = g.expanded()
+    tgt, rm, tol = target[:, None], r_min[:, None], ftol[:, None]
+    mid = 0.5 * (lo + hi)
+    ok = (hi - lo > 0) & (middle_curvature(gg, mid) * rm <= 1.0 + CURVATURE_LIMIT_SLACK)
+    pole = nearest_pole(mid)
+    off_lo, off_hi = lo - pole, hi - pole  # exactly 0 at a straight-line limit
+    length, phi1, phi3 = member_lengths(gg, pts)
+    loop1, loop3 = _loop_flags(gg, mid, phi1, phi3)
+    f_lo = _end_lengths(length[:, :-1], phi1[:, :-1], phi3[:, :-1], gg, loop1, loop3) - tgt
+    f_hi = _end_lengths(length[:, 1:], phi1[:, 1:], phi3[:, 1:], gg, loop1, loop3) - tgt
+    # exact matches at interval ends, one evaluation for both ends: every low end, then every high end
+    end, row, col = np.nonzero(np.stack([np.abs(f_lo) <= tol, np.abs(f_hi) <= tol]) & ok)
+    found = [] if row.size == 0 else [  # (Solutions, FamilyMember) pairs
+        _keep_good(_take2(gg, (row,)), row, pole[row, col], np.stack([off_lo, off_hi])[end, row, col],
+                   loop1[row, col], loop3[row, col], target[row], r_min[row], ftol[row])]
+    # poles: a straight middle running backwards makes l infinite at k = +-pi/2
+    pole_hi = ok & np.isinf(f_hi) & np.isfinite(f_lo) & (f_lo < 0)
+    pole_lo = ok & np.isinf(f_lo) & np.isfinite(f_hi) & (f_hi < 0)
+    if (pole_hi | pole_lo).any():
+        off_lo, off_hi, f_lo, f_hi = off_lo.copy(), off_hi.copy(), f_lo.copy(), f_hi.copy()
+        idx = np.nonzero(pole_hi | pole_lo)
+        new_off, new_f = _approach_pole(_take2(gg, idx), pole[idx], off_lo[idx], off_hi[idx], loop1[idx],
+                                        loop3[idx], tgt[idx[0], 0], pole_hi[idx])
+        at_hi = pole_hi[idx]
+        off_hi[idx], f_hi[idx] = np.where(at_hi, new_off, off_hi[idx]), np.where(at_hi, new_f, f_hi[idx])
+        off_lo[idx], f_lo[idx] = np.where(at_hi, off_lo[idx], new_off), np.where(at_hi, f_lo[idx], new_f)
+    bracket = ok & np.isfinite(f_lo) & np.isfinite(f_hi) & (np.sign(f_lo) * np.sign(f_hi) < 0)
+    bracket &= (np.abs(f_lo) > ROOT_TOL_FRACTION * tol) & (np.abs(f_hi) > ROOT_TOL_FRACTION * tol)
+    if bracket.any():
+        idx = np.nonzero(bracket)
+        sub, pb, l1b, l3b, tb = _take2(gg, idx), pole[idx], loop1[idx], loop3[idx], tgt[idx[0], 0]
+        row, a, b, fa, fb = _subdivide(sub, pb, off_lo[idx], off_hi[idx], f_lo[idx], f_hi[idx], l1b, l3b, tb)
+        sub = sub.take(row)
+        off, m = _regula_falsi(sub, pb[row], a, b, fa, fb, l1b[row], l3b[row], tb[row], tol[idx[0], 0][row])
+        fam = idx[0][row]
+        found.append(_keep_good(sub, fam, pb[row], off, l1b[row], l3b[row], tb[row], r_min[fam], ftol[fam], m))
+    found = [f for f in found if f is not None]
+    if not found:
+        empty = Solutions(*(np.empty(0, dtype=d) for d in (int, float, float, bool, bool)))
+        return empty, evaluate(g.take(empty.family), empty.pole, empty.loop1, empty.loop3, empty.offset)
+    if len(found) == 1:
+        return found[0]
+    fields = FamilyMember.__dataclass_fields__
+    members = FamilyMember(*(np.concatenate([getattr(m, f) for _, m in found]) for f in fields))
+    return Solutions.concatenate([s for s, _ in found]), members
+
+
+def _at_mask(values: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """``values`` (broadcast to the shape of ``mask`` if need be) where ``mask``."""
+    values = np.asarray(values)
+    return values[mask] if values.shape == mask.shape else np.broadcast_to(values, mask.shape)[mask]
+
+
+def _broadcast_float(value, shape: tuple) -> np.ndarray:
+    """``value`` as a float array of ``shape`` (itself when it is one already)."""
+    value = np.asarray(value, dtype=float)
+    return value if value.shape == shape else np.broadcast_to(value, shape)
+
+
+def _keep_good(sub: FamilyGeometry, fam, pole, off, loop1, loop3, target, r_min, ftol, m: FamilyMember | None = None
+               ) -> tuple[Solutions, FamilyMember] | None:
+    """The candidate members (1-D: families ``sub``, indices ``fam``, k = ``pole + off``) that are true
+    solutions: length within ``ftol`` of ``target`` (metres), |r2| >= ``r_min``, well formed (``None`` if
+    there are none), with their evaluated members (``m``: the candidates evaluated already, if so)."""
+    if m is None:
+        m = evaluate(sub, pole, loop1, loop3, off)
+    good = (np.abs(m.length - target) <= ftol) & _valid(m, sub, r_min, CURVATURE_SLACK) & _well_formed(m, sub, ftol)
+    if not good.any():
+        return None
+    m = FamilyMember(*(_at_mask(getattr(m, f), good) for f in m.__dataclass_fields__))
+    return Solutions(fam[good], pole[good], off[good], loop1[good], loop3[good]), m
+
+
+def _take2(g: FamilyGeometry, idx) -> FamilyGeometry:
+    """Fields of an expanded geometry at 2-D index ``idx`` (row indices only matter)."""
+    return g.take((idx[0], 0))
