@@ -1,7 +1,8 @@
 """Stability statistics of the ``nearest`` replans and the ``continuous`` elongation (issue 13).
 
 ``python bench/replan_bench.py [--replans N] [--pairs N] [--step S] [--json FILE]``;
-``python bench/replan_bench.py --plot docs/images/continuous_sweep.png`` draws the sweep figure of docs/objectives.md.
+``python bench/replan_bench.py --plot docs/images/continuous_sweep.png`` draws the sweep figure of docs/objectives.md;
+``python bench/replan_bench.py --arrival [--missions N] [--json FILE]`` times the arrival controller alone.
 
 * **replans**: N random replans (seeded ``cases.reachable_cases``): the old path is ``plan``'s, the new start a
   uniformly drawn point on it (with the path's heading), the new length the old remainder's length changed by
@@ -17,6 +18,14 @@
   path at L + 1e-5 r_min must be at most 1/5 of that to the path at L + 1e-3 r_min; the largest distance
   between consecutive paths of a sweep (the largest over 33 points at equal fractions of arc length: an upper
   bound of their Hausdorff distance), apart from the restarts of a chain (``Chain.jumps``), listed apart.
+* **arrival** (``--arrival``): ``ccc_planner.arrival.ArrivalController`` in closed loop with
+  ``tracking.Follower`` (the simulator's kinematics) at 50 Hz odometry, each plan reaching the vehicle one
+  odometry period late: the issue's acceptance missions (30 s at 1 m/s, r_min 1 m: a 2 s stall at t = 5 s; a
+  3 % slow vehicle; a 3 s stall that makes a 21.5 s deadline unreachable) and N seeded random missions (goal in
+  a 24 m square, L = l_m + 1..15 m, a 2 s stall at a random time). The wall time of every ``update()`` call:
+  those that returned no plan (the cost per odometry) and those that replanned (the replan's cost), median
+  and p99, in wall time and in the thread's CPU time (on a shared machine the wall time's tail is the
+  scheduler's); the arrival errors of the acceptance missions. Every plan is checked by ``test/validator.py``.
 """
 
 from __future__ import annotations
@@ -260,6 +269,75 @@ def plot_example1_sweep(out: Path) -> Path:
                       "Example 1, L from 6.85 to 12 m (the reachable interval [l2, inf)), 40 lengths")
 
 
+ARRIVAL_HZ = 50
+
+
+def _arrival_mission(start, goal, deadline_s: float, r_min: float = 1.0, **disturbance) -> dict:
+    """One closed-loop mission (see the module docstring): update() times (s) without / with a replan, result."""
+    from ccc_planner.arrival import ArrivalController, ArrivalSettings
+    from ccc_planner.sampling import sample_trajectory
+    from ccc_planner.tracking import NS_PER_S, Curve, Follower, curve_from_trajectory
+
+    t0, odom_ns = 1000 * NS_PER_S, NS_PER_S // ARRIVAL_HZ
+    controller = ArrivalController(goal, t0 + round(deadline_s * NS_PER_S), ArrivalSettings(r_min, 1.0))
+    vehicle = Follower(initial_pose=start, speed=1.0, **disturbance)
+
+    def publish(p, now_ns):
+        assert not check_path(p.path, p.path.start, goal, p.path.length, r_min), check_path(
+            p.path, p.path.start, goal, p.path.length, r_min)
+        samples = sample_trajectory(p.path, 0.05)
+        sampled = Curve.from_poses(samples.x, samples.y, samples.theta)
+        vehicle.follow(curve_from_trajectory(p.path), sampled.offsets, p.stamps_ns(sampled.offsets), now_ns)
+
+    pending = [controller.start(start, t0)]
+    steady, replans, t_ns = [], [], t0
+    while t_ns < t0 + round((deadline_s + 30.0) * NS_PER_S):
+        t_ns += odom_ns
+        for p in pending:  # one odometry period late
+            publish(p, t_ns)
+        pending = []
+        pose = vehicle.state_at(t_ns).pose
+        tic, cpu = time.perf_counter(), time.thread_time()
+        status = controller.update(pose, t_ns)
+        toc = (time.perf_counter() - tic, time.thread_time() - cpu)
+        (steady if status.plan is None else replans).append(toc)
+        if status.plan is not None:
+            pending.append(status.plan)
+        if status.outcome is not None:
+            break
+    return {"steady": steady, "replans": replans, "outcome": None if status.outcome is None else status.outcome.name,
+            "arrival_lateness_s": status.arrival_lateness, "position_error_m": status.position_error,
+            "heading_error_rad": status.heading_error, "replan_count": status.replans,
+            "predicted_lateness_of_last_plan_s": controller.plan.lateness}
+
+
+def arrival_stats(missions: int, seed: int = 13) -> dict:
+    """The ``--arrival`` rows (see the module docstring)."""
+    start, goal = (0.0, 0.0, 0.0), (20.0, 5.0, 0.0)
+    acceptance = {"stall_2s_at_5s": _arrival_mission(start, goal, 30.0, stall_at=5.0, stall_duration=2.0),
+                  "speed_scale_0.97": _arrival_mission(start, goal, 30.0, speed_scale=0.97),
+                  "unreachable_stall_3s": _arrival_mission(start, goal, 21.5, stall_at=5.0, stall_duration=3.0)}
+    steady = [t for m in acceptance.values() for t in m.pop("steady")]
+    replans = [t for m in acceptance.values() for t in m.pop("replans")]
+    rng = np.random.default_rng(seed)
+    not_arrived = 0
+    for _ in range(missions):
+        g = (float(rng.uniform(-12, 12)), float(rng.uniform(-12, 12)), float(rng.uniform(-math.pi, math.pi)))
+        length = reachable_lengths(start, g, 1.0).l_m + float(rng.uniform(1.0, 15.0))
+        m = _arrival_mission(start, g, length, stall_at=float(rng.uniform(0.0, 0.8 * length)), stall_duration=2.0)
+        steady += m["steady"]
+        replans += m["replans"]
+        not_arrived += m["outcome"] != "ARRIVED"
+
+    def ms(values: list[tuple[float, float]]) -> dict:
+        wall, cpu = np.array(values).T * 1e3
+        return {"calls": len(values), "median": float(np.median(wall)), "p99": float(np.percentile(wall, 99)),
+                "cpu_median": float(np.median(cpu)), "cpu_p99": float(np.percentile(cpu, 99))}
+
+    return {"odometry_hz": ARRIVAL_HZ, "acceptance": acceptance, "random_missions": missions,
+            "random_missions_not_arrived": not_arrived, "update_ms": ms(steady), "replan_update_ms": ms(replans)}
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--replans", type=int, default=1000)
@@ -267,9 +345,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--step", type=float, default=SWEEP_STEP, help="sweep step of the random pairs / r_min")
     parser.add_argument("--json", type=Path, default=None)
     parser.add_argument("--plot", type=Path, default=None, help="write the Example 1 sweep figure there and stop")
+    parser.add_argument("--arrival", action="store_true", help="time the arrival controller (only that)")
+    parser.add_argument("--missions", type=int, default=20, help="random missions of --arrival")
     args = parser.parse_args(argv)
     if args.plot:
         print(plot_example1_sweep(args.plot))
+        return 0
+    if args.arrival:
+        start, goal, r_min = EXAMPLES["example1"]
+        plan(start, goal, 11.0, r_min, objective="nearest", reference=plan(start, goal, 11.152, r_min))  # warm-up
+        text = json.dumps({"arrival": arrival_stats(args.missions)}, indent=1)
+        print(text)
+        if args.json:
+            args.json.write_text(text + "\n")
         return 0
     t0 = time.perf_counter()
     out = {"replan": replan_stats(args.replans)} if args.replans else {}

@@ -11,6 +11,7 @@ a Dubins vehicle": one module per idea --
 * :mod:`ccc_planner.solver`       the elongation solver: desired length -> path
 * :mod:`ccc_planner.sampling`     poses along a path every ``step`` metres
 * :mod:`ccc_planner.batch`        many queries at once (optionally on a Dask cluster)
+* :mod:`ccc_planner.arrival`      arriving on time: replanning on odometry towards a deadline
 * :mod:`ccc_planner.fleet`        common arrival times of several vehicles (:mod:`ccc_planner.time_sets`)
 """
 
@@ -22,6 +23,11 @@ from typing import TYPE_CHECKING
 #: Public name -> the module that defines it.  The modules load on first use (PEP 562), so that
 #: ``import ccc_planner.<module>`` and the console scripts do not pay for numpy and scipy up front.
 _EXPORTS = {
+    "ArrivalController": "arrival",
+    "ArrivalPlan": "arrival",
+    "ArrivalSettings": "arrival",
+    "ArrivalStatus": "arrival",
+    "Outcome": "arrival",
     "DubinsPath": "dubins",
     "shortest_path": "dubins",
     "CCCPlannerError": "errors",
@@ -36,6 +42,7 @@ _EXPORTS = {
     "Pose": "geometry",
     "Segment": "geometry",
     "Trajectory": "geometry",
+    "trajectory_from_dict": "geometry",
     "Reachability": "reachability",
     "reachable_lengths": "reachability",
     "OBJECTIVES": "solver",
@@ -46,6 +53,10 @@ _EXPORTS = {
     "sample_trajectory": "sampling",
 }
 __all__ = [
+    "ArrivalController",
+    "ArrivalPlan",
+    "ArrivalSettings",
+    "ArrivalStatus",
     "CCCPlannerError",
     "DubinsPath",
     "FleetPlan",
@@ -53,6 +64,7 @@ __all__ = [
     "InfeasibleArrivalError",
     "InvalidInputError",
     "OBJECTIVES",
+    "Outcome",
     "PlanningFailure",
     "Pose",
     "Reachability",
@@ -68,14 +80,16 @@ __all__ = [
     "reachable_lengths",
     "sample_trajectory",
     "shortest_path",
+    "trajectory_from_dict",
 ]
 
 if TYPE_CHECKING:  # what static tools see; at run time __getattr__ below imports on first use
+    from .arrival import ArrivalController, ArrivalPlan, ArrivalSettings, ArrivalStatus, Outcome
     from .batch import plan_batch
     from .dubins import DubinsPath, shortest_path
     from .errors import CCCPlannerError, InvalidInputError, PlanningFailure, UnreachableLengthError
     from .fleet import FleetPlan, FleetVehicle, InfeasibleArrivalError, feasible_arrival_times, plan_fleet
-    from .geometry import Pose, Segment, Trajectory
+    from .geometry import Pose, Segment, Trajectory, trajectory_from_dict
     from .reachability import Reachability, reachable_lengths
     from .sampling import sample_trajectory
     from .solver import OBJECTIVES, plan, plan_all, plan_with_reachability

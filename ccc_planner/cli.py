@@ -2,9 +2,10 @@
 
 Sub-commands (poses are ``X Y TH``: metres, metres, heading in radians CCW from +X):
 
-* ``ccc-plan path --start X Y TH --goal X Y TH --length L [--r-min R] [--objective paper|smoothest]
-  [--plot out.png]`` -- one path; ``--speed V --arrival-time T`` instead of ``--length`` asks for
-  the length ``V * T`` (metres) and reports reachable *arrival times* (seconds) on refusal;
+* ``ccc-plan path --start X Y TH --goal X Y TH --length L [--r-min R] [--objective paper|smoothest|
+  continuous|nearest] [--reference PATH.json] [--plot out.png]`` -- one path; ``--speed V --arrival-time T``
+  instead of ``--length`` asks for the length ``V * T`` (metres) and reports reachable *arrival times*
+  (seconds) on refusal; ``nearest`` keeps the family of the ``--reference`` path (what ``path`` printed);
 * ``ccc-plan reach --start X Y TH --goal X Y TH [--r-min R] [--plot out.png]`` -- the reachable-length
   set (Chen et al.) of the pair;
 * ``--batch`` on either: one JSON request per line on stdin, one JSON result per line on stdout, each
@@ -47,10 +48,16 @@ from typing import IO, Any
 
 from .batch import PROCESS_CHUNK, plan_batch
 from .errors import CCCPlannerError, InvalidInputError, PlanningFailure, UnreachableLengthError
-from .geometry import Trajectory
+from .geometry import Trajectory, trajectory_from_dict
 from .reachability import reachable_lengths
-from .solver import OBJECTIVES, plan
+from .solver import OBJECTIVES, REPLAN_OBJECTIVES, plan
 from .stdio import EXIT_BROKEN_PIPE, silence_stdout
+
+#: Objectives of ``path`` (and its batch lines): the ranking ones and the replanning ones (``nearest`` needs
+#: the previous path as ``reference``).
+PATH_OBJECTIVES = (*OBJECTIVES, *REPLAN_OBJECTIVES)
+#: Largest ``--reference`` file, in bytes (a path is about 1 kB).
+MAX_REFERENCE_BYTES = MAX_LINE_BYTES = 1 << 20
 
 EXIT_OK = 0
 EXIT_IO_ERROR = 1
@@ -61,8 +68,8 @@ EXIT_INTERRUPTED = 130  # 128 + SIGINT
 
 ERROR_NAMES = {EXIT_INVALID: "invalid_input", EXIT_UNREACHABLE: "unreachable", EXIT_FAILURE: "planning_failure"}
 
-#: Longest batch request line, in bytes without its end of line (1 MiB); a longer line is refused.
-MAX_LINE_BYTES = 1 << 20
+#: Longest batch request line, in bytes without its end of line (1 MiB, ``MAX_LINE_BYTES`` above); a longer line
+#: is refused.
 #: Deepest nesting of JSON arrays and objects in a batch line (a request needs 2).
 MAX_JSON_DEPTH = 64
 #: Batch lines read before their results are printed (fewer when the input pauses); with ``--workers N``
@@ -273,7 +280,11 @@ def _register_path(sub: Any) -> None:
     path = sub.add_parser("path", help="plan one path of a desired length")
     _add_pair_arguments(path)
     path.add_argument("--length", metavar="L", help="desired length in metres")
-    path.add_argument("--objective", choices=OBJECTIVES, default="paper", help="path ranking (default paper)")
+    path.add_argument("--objective", choices=PATH_OBJECTIVES, default="paper",
+                      help="path ranking (default paper); continuous: the path varies continuously with the length; "
+                           "nearest: keep the family of --reference")
+    path.add_argument("--reference", metavar="PATH.json",
+                      help="with --objective nearest: the previous path, as ccc-plan path printed it (a file)")
     path.add_argument("--speed", metavar="V", help="constant speed in m/s (with --arrival-time)")
     path.add_argument("--arrival-time", metavar="T", help="desired arrival time in seconds (with --speed)")
     path.add_argument("--workers", type=_worker_count, default=1, metavar="N",
@@ -356,11 +367,43 @@ def _target_length(args: argparse.Namespace) -> tuple[float, float | None, float
     return text_number(args.length, "length"), None, None
 
 
+def _reference_file(args: argparse.Namespace) -> Trajectory | None:
+    """The ``--reference`` path (for ``--objective nearest``), read and checked; ``None`` without the option."""
+    if args.reference is None:
+        if args.objective == "nearest":
+            raise InvalidInputError("reference", None, "--objective nearest needs --reference PATH.json, the "
+                                                       "previous path as ccc-plan path printed it")
+        return None
+    if args.objective != "nearest":
+        raise InvalidInputError("reference", shown(args.reference), f"is used only with --objective nearest, not "
+                                                                    f"{args.objective}")
+    try:
+        with open(args.reference, "rb") as f:
+            data = f.read(MAX_REFERENCE_BYTES + 1)
+    except OSError as exc:
+        raise InvalidInputError("reference", shown(args.reference), f"cannot be read: {exc.strerror}") from None
+    if len(data) > MAX_REFERENCE_BYTES:
+        raise InvalidInputError("reference", shown(args.reference), f"is larger than {MAX_REFERENCE_BYTES} bytes")
+    try:
+        obj = parse_request_line(data.strip(), 0)
+    except InvalidInputError as exc:
+        raise InvalidInputError("reference", shown(args.reference), exc.reason) from None
+    return reference_path(obj)
+
+
+def reference_path(obj: object) -> Trajectory:
+    """A path object (``ccc-plan path`` output, its ``ok`` and ``id`` fields allowed) as the reference of
+    ``nearest``; :class:`InvalidInputError` naming the bad field."""
+    if isinstance(obj, dict) and obj.get("ok") is False:
+        raise InvalidInputError("reference", shown(obj.get("message")), "is a refusal, not a path")
+    return trajectory_from_dict(obj, "reference")
+
+
 def _plan_timed(start: Sequence[float], goal: Sequence[float], length: float, r_min: float, objective: str,
-                speed: float | None) -> Trajectory:
+                speed: float | None, reference: Trajectory | None = None) -> Trajectory:
     """``plan``; with a speed, a refusal is re-phrased in arrival times (seconds)."""
     try:
-        return plan(start, goal, length, r_min, objective)
+        return plan(start, goal, length, r_min, objective, reference=reference)
     except UnreachableLengthError as exc:
         if speed is None:
             raise
@@ -390,7 +433,8 @@ def run_path(args: argparse.Namespace, out: IO[str]) -> int:
     try:
         start, goal = _require_pair(args)
         length, speed, time = _target_length(args)
-        traj = _plan_timed(start, goal, length, text_number(args.r_min, "r_min"), args.objective, speed)
+        reference = _reference_file(args)
+        traj = _plan_timed(start, goal, length, text_number(args.r_min, "r_min"), args.objective, speed, reference)
     except Exception as exc:  # noqa: BLE001 -- every refusal, and any planner bug, is one JSON object
         return _print_refusal(exc, out, speed or 1.0)
     result = path_result(traj)
@@ -620,24 +664,45 @@ def batch_error(ident: Any, exc: Exception) -> dict:
 
 def path_request(obj: dict) -> dict:
     """The :func:`ccc_planner.batch.plan_batch` request of a ``path --batch`` line object."""
-    check_fields(obj, ("start", "goal", "length"), ("id", "r_min", "objective"))
-    return {"start": json_pose(obj["start"], "start"), "goal": json_pose(obj["goal"], "goal"),
-            "length": json_number(obj["length"], "length"), "r_min": json_number(obj.get("r_min", 1.0), "r_min"),
-            "objective": json_choice(obj.get("objective", "paper"), "objective", OBJECTIVES)}
+    check_fields(obj, ("start", "goal", "length"), ("id", "r_min", "objective", "reference"))
+    request = {"start": json_pose(obj["start"], "start"), "goal": json_pose(obj["goal"], "goal"),
+               "length": json_number(obj["length"], "length"), "r_min": json_number(obj.get("r_min", 1.0), "r_min"),
+               "objective": json_choice(obj.get("objective", "paper"), "objective", PATH_OBJECTIVES)}
+    if request["objective"] == "nearest":
+        if "reference" not in obj:
+            raise InvalidInputError("reference", None, "the objective nearest needs the previous path as reference")
+        request["reference"] = reference_path(obj["reference"])
+    elif "reference" in obj:
+        raise InvalidInputError("reference", shown(obj["reference"]), f"is used only with the objective nearest, "
+                                f"not {request['objective']}")
+    return request
 
 
 def solve_path_requests(requests: list[dict], workers: int = 1, client: object = None
                         ) -> list[Trajectory | Exception]:
-    """Results of ``requests`` (:func:`path_request` dicts) in order: a path or the error it raised.  Should
-    the batch raise (a planner bug), the requests are solved one by one, so that only the culprit fails."""
+    """Results of ``requests`` (:func:`path_request` dicts) in order: a path or the error it raised.  The
+    replanning objectives (continuous, nearest) are solved here one by one (plan_batch takes no reference); the
+    others by :func:`plan_batch`.  Should the batch raise (a planner bug), its requests are solved one by one,
+    so that only the culprit fails."""
+    results: list[Trajectory | Exception | None] = [None] * len(requests)
+    batched = [i for i, r in enumerate(requests) if r["objective"] not in REPLAN_OBJECTIVES]
     try:
-        return list(plan_batch(requests, workers=workers, client=client))
+        for i, outcome in zip(batched, plan_batch([requests[i] for i in batched], workers=workers, client=client)):
+            results[i] = outcome
     except Exception:  # noqa: BLE001 -- plan_batch never raises for one request; isolate a bug to its request
-        return [_solve_alone(request) for request in requests]
+        for i in batched:
+            results[i] = _solve_alone(requests[i])
+    for i, request in enumerate(requests):
+        if results[i] is None:
+            results[i] = _solve_alone(request)
+    return results  # type: ignore[return-value]
 
 
 def _solve_alone(request: dict) -> Trajectory | Exception:
     try:
+        if request["objective"] in REPLAN_OBJECTIVES:
+            return plan(request["start"], request["goal"], request["length"], request["r_min"],
+                        request["objective"], reference=request.get("reference"))
         return plan_batch([request])[0]
     except Exception as exc:  # noqa: BLE001 -- reported on this request's line as planning_failure
         return exc

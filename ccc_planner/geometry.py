@@ -27,6 +27,7 @@ from .tolerances import (
     COINCIDENT_TOL,
     IDENTICAL_POSE_PREFILTER_FACTOR,
     IDENTICAL_POSE_TOL,
+    READBACK_TOL,
     TWO_ULPS,
 )
 
@@ -378,3 +379,68 @@ class Trajectory(NamedTuple):
             ],
             "changeover_points": [list(p) for p in self.changeover_points],
         }
+
+
+def _optional_radius(data: dict, key: str, name: str, missing: float) -> float:
+    value = data.get(key)
+    return missing if value is None else as_number(value, f"{name}.{key}")
+
+
+def trajectory_from_dict(data: object, name: str = "reference") -> Trajectory:
+    """The :class:`Trajectory` of a :meth:`Trajectory.to_dict` dictionary (e.g. a path ``ccc-plan path`` printed,
+    given back as the reference of the objective ``nearest``); :class:`InvalidInputError` naming the field if it
+    is no such path.
+
+    The segments are rebuilt from the first one's start pose and each one's signed radius (metres, ``None`` for
+    a straight) and angle (radians) or length (metres), so the result is exact G1 geometry; each given start
+    must lie within ``READBACK_TOL`` of where the previous segment ends, and an arc's length must be |r| x angle
+    to that tolerance.  ``r1``, ``r3``, ``k`` and ``r2`` (the family) are taken as given; ``r_min`` must be > 0.
+    """
+    if not isinstance(data, dict):
+        raise InvalidInputError(name, data, "a path is a JSON object as ccc-plan path prints it (with segments)")
+    segments = data.get("segments")
+    if not isinstance(segments, list) or not 1 <= len(segments) <= 3:
+        raise InvalidInputError(f"{name}.segments", segments, "a list of 1 to 3 segments")
+    r_min = positive_finite(data.get("r_min"), f"{name}.r_min")
+    built: list[Segment] = []
+    for i, seg in enumerate(segments):
+        label = f"{name}.segments[{i}]"
+        if not isinstance(seg, dict):
+            raise InvalidInputError(label, seg, "a segment is an object with signed_radius, start, angle, length")
+        given_start = as_pose(seg.get("start"), f"{label}.start")
+        length = nonnegative_finite(seg.get("length"), f"{label}.length")
+        start = built[-1].end if built else given_start
+        scale = max(1.0, length, sum(s.length for s in built))
+        if (math.hypot(given_start.x - start.x, given_start.y - start.y) > READBACK_TOL * scale
+                or abs(wrap_to_pi(given_start.theta - start.theta)) > READBACK_TOL * scale):
+            raise InvalidInputError(f"{label}.start", list(given_start), f"does not start where segment {i - 1} "
+                                    f"ends ({list(start)})")
+        radius = seg.get("signed_radius")
+        if radius is None:
+            built.append(straight_segment(start, length))
+            continue
+        radius = as_number(radius, f"{label}.signed_radius")
+        if not math.isfinite(radius) or radius == 0.0:
+            raise InvalidInputError(f"{label}.signed_radius", radius, "must be finite and non-zero (null: straight)")
+        angle = nonnegative_finite(seg.get("angle"), f"{label}.angle")
+        if angle > TWO_PI * (1.0 + READBACK_TOL) or abs(abs(radius) * angle - length) > READBACK_TOL * scale:
+            raise InvalidInputError(f"{label}.angle", angle, f"does not match the length {length!r} m of an arc of "
+                                    f"radius {radius!r} m (an angle in [0, 2 pi] with length = |r| x angle)")
+        built.append(arc_segment(start, radius, angle))
+    total = math.fsum(s.length for s in built)
+    desired = data.get("desired_length")
+    k = data.get("k")
+    return Trajectory(
+        word="".join(s.letter for s in built),
+        segments=tuple(built),
+        start=built[0].start,
+        goal=built[-1].end,
+        length=total,
+        desired_length=total if desired is None else nonnegative_finite(desired, f"{name}.desired_length"),
+        r_min=r_min,
+        r1=_optional_radius(data, "r1", name, built[0].signed_radius or math.inf),
+        r2=_optional_radius(data, "r2", name, math.inf),
+        r3=_optional_radius(data, "r3", name, built[-1].signed_radius or math.inf),
+        k=math.nan if k is None else as_number(k, f"{name}.k"),
+        changeover_points=tuple((a.end.x, a.end.y) for a, b in zip(built, built[1:]) if a.curvature != b.curvature),
+    )
