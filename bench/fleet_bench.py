@@ -77,15 +77,14 @@ def speed(quick: bool) -> dict[str, Any]:
     out: dict[str, Any] = {}
     small = [_fleet(10, seed) for seed in range(20)]
     for fleet in small:
-        plan_fleet(fleet)  # warm the caches of the sets, as a node replanning one fleet would
+        plan_fleet(fleet)  # first calls (imports, lazily built tables) are not timed
     runs = 3 if quick else 10
-    wall, cpu = [], []
-    for fleet in small:
-        wall.append(_median_ms(lambda f=fleet: plan_fleet(f), runs, "fleet10"))
-        cpu.append(CPU_MS["fleet10"])
-    out["fleet10_ms"], out["fleet10_cpu_ms"] = statistics.median(wall), statistics.median(cpu)
-    out["fleet10_no_separation_ms"] = statistics.median(
-        [_median_ms(lambda f=f: plan_fleet(f, resolution=None), runs) for f in small])
+    for name, options in (("fleet10", {}), ("fleet10_no_separation", {"resolution": None})):
+        wall, cpu = [], []
+        for fleet in small:
+            wall.append(_median_ms(lambda f=fleet, o=options: plan_fleet(f, **o), runs, name))
+            cpu.append(CPU_MS[name])
+        out[f"{name}_ms"], out[f"{name}_cpu_ms"] = statistics.median(wall), statistics.median(cpu)
     big = _fleet(1000, 1, box=3.0)
     runs = 2 if quick else 5
     out["fleet1000_ms"] = _median_ms(lambda: plan_fleet(big), runs, "fleet1000")
@@ -186,9 +185,10 @@ def rows(result: dict[str, Any], row) -> list[dict]:
     cpu = s["cpu_ms"]
     out = [row("fleet of 10, plan_fleet median", "<= 5", s["fleet10_ms"], "ms", s["fleet10_ms"] <= 5.0,
                f"end to end with separation (CPU {s['fleet10_cpu_ms']:.2f} ms); "
-               f"{s['fleet10_no_separation_ms']:.2f} ms without"),
+               f"{s['fleet10_no_separation_ms']:.2f} ms without (CPU {s['fleet10_no_separation_cpu_ms']:.2f} ms)"),
            row("fleet of 1 000, plan_fleet median", "<= 150", s["fleet1000_ms"], "ms", s["fleet1000_ms"] <= 150.0,
-               f"CPU {cpu['fleet1000']:.0f} ms; {s['fleet1000_no_separation_ms']:.0f} ms without separation; "
+               f"CPU {cpu['fleet1000']:.0f} ms; {s['fleet1000_no_separation_ms']:.0f} ms without separation "
+               f"(CPU {cpu['fleet1000_no_separation']:.0f} ms); "
                f"separation alone {s['fleet1000_separation_only_ms']:.0f} ms over "
                f"{s['fleet1000_separation_samples']} sample times"),
            row("intersection of 10^4 vehicles' sets", "<= 100", s["intersection10k_ms"], "ms",

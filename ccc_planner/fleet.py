@@ -8,17 +8,18 @@ paper's Theorem on maximal reachable lengths), the feasible common times are
     ``F = { T : T + d_i >= 0 and v_i (T + d_i) in R_i for every i }``,
 
 a union of closed intervals (isolated points where poses coincide: length 0).  :func:`plan_fleet`
-computes every ``R_i`` vectorised (:func:`ccc_planner.reachability.reachable_intervals`, as
-:func:`ccc_planner.batch.plan_batch` does), intersects them exactly (:mod:`ccc_planner.time_sets`),
-picks ``T`` (the earliest in the window, or ``desired_time`` / the nearest feasible time to it) and
-plans every path of length ``v_i (T + d_i)`` with :func:`~ccc_planner.batch.plan_batch` (fleets up to
-``SMALL_FLEET`` vehicles: the float code path, per-vehicle sets and :func:`ccc_planner.plan`, which is
-faster for a few; either way each path is planned with the same code as its set).  It also
-reports the smallest distance between two vehicles at equal times (:func:`min_separation`).
+checks the fleet vectorised (:class:`FleetColumns`), computes every ``R_i`` once, vectorised
+(:func:`ccc_planner.reachability.intervals_and_pieces_unchecked`, as :func:`ccc_planner.batch.plan_batch`
+does), intersects them exactly (:mod:`ccc_planner.time_sets`), picks ``T`` (the earliest in the window, or
+``desired_time`` / the nearest feasible time to it) and plans every path of length ``v_i (T + d_i)`` with one
+vectorised search over the whole fleet from those very sets (:func:`plan_reachable`; on a Dask cluster
+:func:`~ccc_planner.batch.plan_batch`, the same paths).  It also reports the smallest distance between two
+vehicles at equal times (:func:`min_separation`).
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields
@@ -27,14 +28,35 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from . import time_sets
+from .choice import choose_paths
 from .errors import CCCPlannerError, InvalidInputError, PlanningFailure, UnreachableLengthError, format_intervals
-from .geometry import TWO_PI, Trajectory, as_number, as_pose, check_supported, positive_finite
-from .reachability import reachable_intervals, reachable_lengths
-from .solver import OBJECTIVES, plan
+from .geometry import (
+    MAX_LENGTH_RATIO,
+    MAX_OFFSET_RATIO,
+    MAX_UNREDUCED_HEADING,
+    R_MIN_RANGE,
+    TWO_PI,
+    Pose,
+    Trajectory,
+    as_number,
+    as_pose,
+    check_supported,
+    positive_finite,
+    reduced_heading,
+)
+from .reachability import (
+    ACCEPT_TOL,
+    ReachableIntervals,
+    intervals_and_pieces_unchecked,
+    length_intervals,
+    reachable_intervals,
+)
+from .solver import OBJECTIVES, plan, validated_query, with_desired_length
+from .tolerances import problem_scale
 
-#: Fleets up to this size use the float code path (per-vehicle sets and :func:`ccc_planner.plan`); larger
-#: ones the vectorised one (:func:`vehicle_time_sets`, :func:`ccc_planner.batch.plan_batch`).
-SMALL_FLEET = 32
+#: Queries :func:`plan_reachable` searches together (each is searched independently of the others: this only
+#: trades numpy's per-call cost against cache misses); as many as a task of ``plan_batch`` on a cluster.
+PLAN_CHUNK = 1024
 #: Default arc-length step (metres) of the fastest vehicle between separation samples (the node's
 #: ``path_resolution`` default).
 SEPARATION_RESOLUTION = 0.05
@@ -45,14 +67,27 @@ ALL_PAIRS_VEHICLES = 40
 #: (pair, block) candidates scanned at once, and pair distances at block middles computed at once (memory).
 CANDIDATE_CHUNK = 32_768
 MIDDLE_CHUNK = 1 << 18
-#: Sample steps per k-d tree in large fleets: fewer trees, more pairs each.
-TREE_SPAN = 64
+#: Sample steps per k-d tree in large fleets (fewer trees, more pairs each); ``None``: chosen per fleet
+#: (:func:`tree_span`).
+TREE_SPAN: int | None = None
+#: :func:`tree_span` counts the pairs a k-d tree finds for spans of ``PROBE_SPAN`` steps at ``PROBE_TIMES`` times.
+PROBE_SPAN = 64
+PROBE_TIMES = 4
+#: What one k-d tree costs, in found pairs (refined) per vehicle: :func:`tree_span` balances the two.
+TREE_COST_PAIRS = 1.4
+#: The span :func:`tree_span` chooses lies in this range (sample steps; powers of two).
+TREE_SPAN_RANGE = (8, 1024)
 #: Vehicle positions at span middles computed at once in large fleets (spans times vehicles).
 SPAN_GROUP_POINTS = 1 << 17
-#: Block widths (sample steps) a large fleet's spans are refined through before the last is scanned.
-REFINE_BLOCKS = (32, 16, 8, 4)
+#: Block widths (sample steps) a large fleet's spans are refined through before the last is scanned; ``None``: the
+#: halvings of the span down to ``REFINE_LAST`` steps.
+REFINE_BLOCKS: tuple[int, ...] | None = None
+REFINE_LAST = 4
 #: Spans whose k-d tree pairs are refined together in large fleets (the bound tightens in between).
 TREE_FLUSH = 16
+#: Relative round-off (of the largest coordinate) the large-fleet bounds give away (:func:`may_come_within`):
+#: well above the error of the positions and distances the scan compares.
+SEPARATION_ROUND_OFF = 1e-12
 #: Sample times per screened block: pairs farther apart at the block's middle than the best distance so far
 #: plus what they can close in half a block are not compared at the block's sample times.
 SCREEN_BLOCK = 16
@@ -186,26 +221,19 @@ def vehicle_fields(value: object, index: int) -> tuple:
 
 class FleetColumns:
     """A validated fleet as columns: ``ids``, (N, 3) ``starts`` and ``goals`` (metres, radians), (N,) ``r_mins``
-    (m), ``speeds`` (m/s), ``offsets`` (s).  Raises :class:`InvalidInputError` naming the vehicle and field."""
+    (m), ``speeds`` (m/s), ``offsets`` (s).  Raises :class:`InvalidInputError` naming the vehicle and field.
+
+    Plain input (every field a float or int, every pose a 3-list or 3-tuple) is checked vectorised
+    (:func:`plain_table`); anything else, and any fleet with a bad value, goes through the per-vehicle checks,
+    which name the first bad vehicle and field."""
 
     def __init__(self, vehicles: object) -> None:
         if isinstance(vehicles, (str, bytes, Mapping)) or not isinstance(vehicles, Sequence):
             raise InvalidInputError("vehicles", vehicles, "must be a list of vehicles")
         if not vehicles:
             raise InvalidInputError("vehicles", vehicles, "needs at least one vehicle")
-        ids, rows = [], []
-        for index, raw in enumerate(vehicles):
-            start, goal, r_min, speed, offset, ident = vehicle_fields(raw, index)
-            try:  # the field names get the vehicle's label only on an error (per vehicle it costs)
-                start, goal = as_pose(start, "start"), as_pose(goal, "goal")
-                r_min, speed = positive_finite(r_min, "r_min"), positive_finite(speed, "speed")
-                offset = _finite(offset, "offset")
-                check_supported(start, goal, r_min)
-            except InvalidInputError as exc:
-                label = f"vehicles[{index}]" + ("" if ident is None else f" (id {ident!r})")
-                raise InvalidInputError(f"{label}.{exc.name}", exc.value, exc.reason) from None
-            rows.append((*start, *goal, r_min, speed, offset))
-            ids.append(index if ident is None else ident)
+        plain = plain_table(vehicles)
+        ids, table = plain if plain is not None else checked_table(vehicles)
         seen: dict[Any, int] = {}
         for index, ident in enumerate(ids):
             try:
@@ -214,10 +242,81 @@ class FleetColumns:
                 raise InvalidInputError(f"vehicles[{index}].id", ident, "must be hashable (e.g. a string)") from None
             if first != index:
                 raise InvalidInputError(f"vehicles[{index}].id", ident, f"repeats the id of vehicles[{first}]")
-        table = np.array(rows, dtype=float)
         self.ids = tuple(ids)
-        self.starts, self.goals = table[:, 0:3], table[:, 3:6]
-        self.r_mins, self.speeds, self.offsets = table[:, 6], table[:, 7], table[:, 8]
+        # contiguous copies: numpy's loops over strided views may round differently from those over the arrays
+        # plan_batch builds (the paths must not depend on whether a cluster searched them)
+        self.starts, self.goals = np.ascontiguousarray(table[:, 0:3]), np.ascontiguousarray(table[:, 3:6])
+        self.r_mins, self.speeds, self.offsets = (np.ascontiguousarray(table[:, k]) for k in (6, 7, 8))
+
+
+def checked_table(vehicles: Sequence) -> tuple[list, np.ndarray]:
+    """The ids and the (N, 9) table ``start, goal, r_min, speed, offset`` of ``vehicles``, each vehicle checked on
+    its own (:func:`ccc_planner.geometry.as_pose`, ...): the first bad field raises, naming vehicle and field."""
+    ids, rows = [], []
+    for index, raw in enumerate(vehicles):
+        start, goal, r_min, speed, offset, ident = vehicle_fields(raw, index)
+        try:  # the field names get the vehicle's label only on an error (per vehicle it costs)
+            start, goal = as_pose(start, "start"), as_pose(goal, "goal")
+            r_min, speed = positive_finite(r_min, "r_min"), positive_finite(speed, "speed")
+            offset = _finite(offset, "offset")
+            check_supported(start, goal, r_min)
+        except InvalidInputError as exc:
+            label = f"vehicles[{index}]" + ("" if ident is None else f" (id {ident!r})")
+            raise InvalidInputError(f"{label}.{exc.name}", exc.value, exc.reason) from None
+        rows.append((*start, *goal, r_min, speed, offset))
+        ids.append(index if ident is None else ident)
+    return ids, np.array(rows, dtype=float)
+
+
+#: :func:`plain_table` leaves rows beyond this fraction of a bound of the supported range (the start-goal distance
+#: and the coordinates of :func:`ccc_planner.geometry.check_supported`) to the scalar check, so that the vectorised
+#: arithmetic (``np.hypot``) never decides a case the scalar one would decide otherwise.
+SUPPORT_SCREEN = 0.5
+#: Field values :func:`plain_table` converts itself (``bool`` is not one: it is refused by the checks).
+_PLAIN_NUMBERS = frozenset({float, int})
+_PLAIN_POSES = frozenset({list, tuple})
+
+
+def plain_table(vehicles: Sequence) -> tuple[list, np.ndarray] | None:
+    """:func:`checked_table` of plain vehicles, vectorised: ``None`` (the caller checks vehicle by vehicle) unless
+    every vehicle is a :class:`FleetVehicle` or a mapping of known fields with a start and a goal that are lists
+    or tuples of three floats or ints, every number is a float or an int, and every row passes the checks of
+    :func:`checked_table` (finite; r_min, speed > 0; :func:`ccc_planner.geometry.check_supported`).  Headings
+    beyond ``MAX_UNREDUCED_HEADING`` are reduced as :func:`ccc_planner.geometry.as_pose` does."""
+    ids, rows = [], []
+    for index, raw in enumerate(vehicles):
+        try:
+            start, goal, r_min, speed, offset, ident = vehicle_fields(raw, index)
+        except InvalidInputError:
+            return None
+        if type(start) not in _PLAIN_POSES or type(goal) not in _PLAIN_POSES or len(start) != 3 or len(goal) != 3:
+            return None
+        rows.append((*start, *goal, r_min, speed, offset))
+        ids.append(index if ident is None else ident)
+    if not _PLAIN_NUMBERS.issuperset(map(type, itertools.chain.from_iterable(rows))):
+        return None
+    try:
+        table = np.array(rows, dtype=float)
+    except OverflowError:  # an int beyond the float range: the per-vehicle checks name it
+        return None
+    starts, goals, r_mins, speeds = table[:, 0:3], table[:, 3:6], table[:, 6], table[:, 7]
+    if not (np.isfinite(table).all() and (r_mins > 0.0).all() and (speeds > 0.0).all()):
+        return None
+    for column in (2, 5):
+        wide = np.flatnonzero(np.abs(table[:, column]) > MAX_UNREDUCED_HEADING)
+        table[wide, column] = [reduced_heading(theta) for theta in table[wide, column].tolist()]
+    distance = np.hypot(goals[:, 0] - starts[:, 0], goals[:, 1] - starts[:, 1])
+    coordinates = np.maximum(np.abs(starts[:, :2]).max(axis=1), np.abs(goals[:, :2]).max(axis=1))
+    lo, hi = R_MIN_RANGE
+    near_a_bound = ((r_mins < lo) | (r_mins > hi) | (distance > SUPPORT_SCREEN * MAX_LENGTH_RATIO * r_mins)
+                    | (coordinates > SUPPORT_SCREEN * MAX_OFFSET_RATIO * np.maximum(1.0, np.maximum(distance,
+                                                                                                        r_mins))))
+    for i in np.flatnonzero(near_a_bound).tolist():  # the scalar check decides (its very float operations)
+        try:
+            check_supported(Pose(*table[i, 0:3].tolist()), Pose(*table[i, 3:6].tolist()), float(r_mins[i]))
+        except InvalidInputError:
+            return None
+    return ids, table
 
 
 def _window(earliest: object, latest: object) -> tuple[float, float]:
@@ -239,38 +338,23 @@ def _window(earliest: object, latest: object) -> tuple[float, float]:
 def vehicle_time_sets(starts: np.ndarray, goals: np.ndarray, r_mins: np.ndarray, speeds: np.ndarray,
                       offsets: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Each vehicle's arrival-time set (seconds) ``[first, inf)`` minus the open gap ``(gap_lo, gap_hi)``
-    where ``has_gap``: its reachable-length set (vectorised :func:`ccc_planner.reachability.reachable_intervals`
-    with the bounds of :func:`ccc_planner.reachability.length_intervals`) divided by the speed, less the
-    offset.  Arrays of N validated vehicles: poses (N, 3) in metres and radians, r_mins (m), speeds (m/s),
-    offsets (s)."""
-    reach = reachable_intervals(starts, goals, r_mins)
+    where ``has_gap``: :func:`arrival_time_sets` of the vectorised
+    :func:`ccc_planner.reachability.reachable_intervals`.  Arrays of N validated vehicles: poses (N, 3) in metres
+    and radians, r_mins (m), speeds (m/s), offsets (s)."""
+    return arrival_time_sets(reachable_intervals(starts, goals, r_mins), r_mins, speeds, offsets)
+
+
+def arrival_time_sets(reach: ReachableIntervals, r_mins: np.ndarray, speeds: np.ndarray, offsets: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The arrival-time sets (seconds) of N vehicles with reachable-length sets ``reach`` (the bounds of
+    :func:`ccc_planner.reachability.length_intervals`, vectorised): ``(first, gap_lo, gap_hi, has_gap)``, each
+    length divided by the speed (m/s), less the offset (s)."""
     coincident = reach.class_code == 0
     with np.errstate(invalid="ignore"):  # l1, l2 are nan where there is no gap
         upper = np.where(coincident, reach.l_m, np.maximum(reach.l1, reach.l_m))
         has_gap = reach.has_gap & (coincident | (upper < reach.l2))
     lower = np.where(coincident, TWO_PI * r_mins, reach.l2)
     return reach.l_m / speeds - offsets, upper / speeds - offsets, lower / speeds - offsets, has_gap
-
-
-def _scalar_time_sets(fleet: FleetColumns) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`vehicle_time_sets` from each vehicle's :func:`ccc_planner.reachability.reachable_lengths` (the
-    float code path, cached: the sets :func:`ccc_planner.plan` checks the lengths against)."""
-    n = len(fleet.ids)
-    first, gap_lo, gap_hi = np.zeros(n), np.full(n, math.nan), np.full(n, math.nan)
-    for i, (a, b, r) in enumerate(zip(fleet.starts.tolist(), fleet.goals.tolist(), fleet.r_mins.tolist())):
-        intervals = reachable_lengths(a, b, r).intervals
-        first[i] = intervals[0][0]
-        if len(intervals) > 1:
-            gap_lo[i], gap_hi[i] = intervals[0][1], intervals[1][0]
-    v, d = fleet.speeds, fleet.offsets
-    return first / v - d, gap_lo / v - d, gap_hi / v - d, ~np.isnan(gap_lo)
-
-
-def _time_sets(fleet: FleetColumns, scalar: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Every vehicle's time set (seconds), from the float sets (``scalar``) or the vectorised ones."""
-    if scalar:
-        return _scalar_time_sets(fleet)
-    return vehicle_time_sets(fleet.starts, fleet.goals, fleet.r_mins, fleet.speeds, fleet.offsets)
 
 
 def _common(sets: tuple[np.ndarray, ...], earliest: float = -math.inf, latest: float = math.inf
@@ -292,7 +376,9 @@ def feasible_arrival_times(vehicles: Sequence[FleetVehicle | Mapping], earliest:
                            latest: float | None = None) -> tuple[tuple[float, float], ...]:
     """The feasible common arrival times ``F`` (seconds) within ``[earliest, latest]`` (``None``: unbounded)."""
     fleet = FleetColumns(vehicles)
-    return _common(_time_sets(fleet, len(fleet.ids) <= SMALL_FLEET), *_window(earliest, latest))
+    window = _window(earliest, latest)
+    reach = intervals_and_pieces_unchecked(fleet.starts, fleet.goals, fleet.r_mins)[0]
+    return _common(arrival_time_sets(reach, fleet.r_mins, fleet.speeds, fleet.offsets), *window)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -345,6 +431,19 @@ def positions_at(table: PathTable, arc_length: np.ndarray, paths: np.ndarray | N
     to each path, of the paths ``paths`` (M indices into ``table``; default all N): ``p0 + u e^(i theta0)`` on
     a straight, ``c - i r e^(i (theta0 + u / r))`` on an arc of signed radius ``r`` and centre ``c`` (the
     position ``u`` metres into the segment; :class:`PathTable`)."""
+    return _evaluated(table, arc_length, paths, tangents=False)[0]
+
+
+def motion_at(table: PathTable, arc_length: np.ndarray, paths: np.ndarray | None = None
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`positions_at` and the unit tangents there (complex, the direction of travel: ``e^(i theta0)`` on a
+    straight, ``e^(i (theta0 + u / r))`` on an arc), at the clamped arc lengths."""
+    positions, tangents = _evaluated(table, arc_length, paths, tangents=True)
+    return positions, tangents  # type: ignore[return-value]
+
+
+def _evaluated(table: PathTable, arc_length: np.ndarray, paths: np.ndarray | None, tangents: bool
+               ) -> tuple[np.ndarray, np.ndarray | None]:
     rows = np.arange(table.length.size) if paths is None else np.asarray(paths, dtype=np.intp)
     begin = table.begin[rows]
     s = np.clip(arc_length, 0.0, table.length[rows])
@@ -352,14 +451,21 @@ def positions_at(table: PathTable, arc_length: np.ndarray, paths: np.ndarray | N
     flat += s > begin[:, 2]
     flat += 3 * rows
     u = s - table.begin.ravel()[flat]
-    phase = u * table.kappa.ravel()[flat]
+    kappa = table.kappa.ravel()[flat]
+    phase = u * kappa
     turn = np.empty(phase.shape, dtype=complex)
     np.cos(phase, out=turn.real)
     np.sin(phase, out=turn.imag)
-    out = table.radial.ravel()[flat] * turn
-    out += table.base.ravel()[flat]
-    out += u * table.direction.ravel()[flat]
-    return out
+    radial = table.radial.ravel()[flat] * turn
+    direction = table.direction.ravel()[flat]
+    out = radial + table.base.ravel()[flat]
+    out += u * direction
+    if not tangents:
+        return out, None
+    # d/du of radial e^(i u kappa) is i kappa radial e^(i u kappa); a straight's radial is 0, an arc's direction 0
+    radial *= 1j * kappa
+    radial += direction
+    return out, radial
 
 
 def min_separation(paths: Sequence[Trajectory], speeds: Sequence[float], travel_times: Sequence[float],
@@ -371,8 +477,8 @@ def min_separation(paths: Sequence[Trajectory], speeds: Sequence[float], travel_
     at most ``resolution`` metres between samples; coarser if that would exceed ``MAX_SEPARATION_STEPS``
     samples).  Returns ``(distance m, i, j, t s, dt s)``, or ``None`` for fewer than two vehicles; ties go to
     the earliest time, then the lowest pair ``(i, j)``.  Pairs are screened per block of ``SCREEN_BLOCK``
-    samples in small fleets (every pair); in large ones a k-d tree per span of ``TREE_SPAN`` samples finds the
-    pairs within reach and their blocks are refined through ``REFINE_BLOCKS``; the result is that of comparing
+    samples in small fleets (every pair); in large ones a k-d tree per span of samples (:func:`tree_span`) finds the
+    pairs within reach and their blocks are refined through halving widths; the result is that of comparing
     every pair at every sample time.
     """
     n = len(paths)
@@ -456,21 +562,81 @@ def _all_pairs(table: PathTable, speeds: np.ndarray, ends: np.ndarray, dt: float
                          (math.inf, 0.0, 0, 1))
 
 
+class FleetMotion(NamedTuple):
+    """What the large-fleet screens know of the fleet's motion: the paths, speeds (m/s), travel times ``ends``
+    (s), the sample step ``dt`` (s), each vehicle's largest acceleration ``accel`` (m/s^2: speed^2 times the
+    largest curvature of its path) and ``slack`` (m), what the bounds of :func:`may_come_within` give away for
+    round-off."""
+
+    table: PathTable
+    speeds: np.ndarray
+    ends: np.ndarray
+    dt: float
+    accel: np.ndarray
+    slack: float
+
+
+def fleet_motion(table: PathTable, speeds: np.ndarray, ends: np.ndarray, dt: float) -> FleetMotion:
+    """The :class:`FleetMotion` of a fleet; ``slack`` is ``SEPARATION_ROUND_OFF`` times a bound of every
+    coordinate of every position (m)."""
+    accel = speeds ** 2 * np.abs(table.kappa).max(axis=1)
+    scale = 1.0 + float(np.abs(table.base).max()) + float(np.abs(table.radial).max()) + float(table.length.max())
+    return FleetMotion(table, speeds, ends, dt, accel, SEPARATION_ROUND_OFF * scale)
+
+
+def may_come_within(motion: FleetMotion, a: np.ndarray, b: np.ndarray, t_mid: np.ndarray, t_lo: np.ndarray,
+                    t_hi: np.ndarray, p_a: np.ndarray, p_b: np.ndarray, limit: float) -> np.ndarray:
+    """Indices ``c`` where vehicles ``a[c]`` and ``b[c]`` may come within ``limit`` (m) at the times
+    ``[t_lo[c], t_hi[c]]`` (s), from their positions ``p`` (m) (and their unit tangents, :func:`motion_at`) at
+    ``t_mid[c]``: where no lower bound of their distance there exceeds ``limit``.  The bounds, each less the
+    round-off slack:
+
+    * ``|d| - (v_a + v_b) tau`` (``d = p_a - p_b``, ``tau`` the largest ``|t - t_mid|``): the distance changes at
+      most by the sum of the speeds;
+    * ``min |d + w (t - t_mid)| - (g_a + g_b) tau^2 / 2`` over the times, with ``w`` the relative velocity and
+      ``g`` the accelerations (:class:`FleetMotion`): each vehicle is off its straight-line motion by at most
+      ``g tau^2 / 2`` (Taylor; the paths are G1, so the velocity is continuous); only where neither vehicle
+      arrives within the times (one that has arrived stands still: ``w`` and ``g`` are 0 for it).
+
+    The second is computed only where the first does not decide."""
+    speeds, length = motion.speeds, motion.table.length
+    d = p_a - p_b
+    tau = np.maximum(t_mid - t_lo, t_hi - t_mid)
+    near = np.flatnonzero(np.abs(d) - (speeds[a] + speeds[b]) * tau - motion.slack <= limit)
+    a, b, d, tau = a[near], b[near], d[near], tau[near]
+    t_lo, t_hi, lo, hi = t_lo[near], t_hi[near], t_lo[near] - t_mid[near], t_hi[near] - t_mid[near]
+    moving_a, moving_b = speeds[a] * t_hi <= length[a], speeds[b] * t_hi <= length[b]
+    smooth = (moving_a | (speeds[a] * t_lo >= length[a])) & (moving_b | (speeds[b] * t_lo >= length[b]))
+    t_mid = t_mid[near]
+    tangent_a = motion_at(motion.table, t_mid * speeds[a], a)[1]
+    tangent_b = motion_at(motion.table, t_mid * speeds[b], b)[1]
+    w = np.where(moving_a, speeds[a] * tangent_a, 0.0) - np.where(moving_b, speeds[b] * tangent_b, 0.0)
+    accel = np.where(moving_a, motion.accel[a], 0.0) + np.where(moving_b, motion.accel[b], 0.0)
+    w2 = w.real ** 2 + w.imag ** 2
+    with np.errstate(divide="ignore", invalid="ignore"):  # w = 0: the nearest time is t_mid
+        nearest = np.where(w2 > 0.0, np.clip(-(d.real * w.real + d.imag * w.imag) / w2, lo, hi), 0.0)
+    second = np.abs(d + w * nearest) - 0.5 * accel * tau ** 2 - motion.slack
+    return near[~(smooth & (second > limit))]
+
+
 def _tree_pairs(table: PathTable, speeds: np.ndarray, ends: np.ndarray, dt: float, steps: int) -> _Best:
-    """:func:`min_separation` of a large fleet, coarse to fine.  Per span of ``TREE_SPAN`` sample steps (the
+    """:func:`min_separation` of a large fleet, coarse to fine.  Per span of sample steps (:func:`tree_span`; the
     positions at ``SPAN_GROUP_POINTS`` / N span middles computed at once), a k-d tree finds the pairs within
     reach at the span's middle (the bound so far plus what two vehicles can close in half a span); every
-    ``TREE_FLUSH`` spans, those of them whose own speeds can close the gap to the bound are refined
-    (:func:`_refine`).  The bound is the least live distance at any middle seen so far (a sample that the scan
-    also evaluates) or the nearest found."""
+    ``TREE_FLUSH`` spans, those of them whose motion can close the gap to the bound (:func:`may_come_within`) are
+    refined (:func:`_refine`).  The bound is the least live distance at any middle seen so far (a sample that
+    the scan also evaluates) or the nearest found."""
     from scipy.spatial import cKDTree  # here: importing ccc_planner does not pay for scipy.spatial
 
     n = table.length.size
+    motion = fleet_motion(table, speeds, ends, dt)
     closing = 2.0 * float(speeds.max()) * dt  # what a pair can close per sample step
     best = _nearest_at_start(table, n)  # every vehicle travels at t = 0: a distance that occurs
     bound = best[0]
-    span_lo = np.arange(0, steps, TREE_SPAN)
-    span_hi = np.minimum(span_lo + TREE_SPAN, steps)
+    span = TREE_SPAN or tree_span(motion, steps, closing, bound)
+    widths = REFINE_BLOCKS or _halvings(span)
+    span_lo = np.arange(0, steps, span)
+    span_hi = np.minimum(span_lo + span, steps)
     span_mid = span_lo + (span_hi - span_lo) // 2
     span_half = np.maximum(span_mid - span_lo, span_hi - 1 - span_mid)
     group = max(1, SPAN_GROUP_POINTS // n)
@@ -483,16 +649,45 @@ def _tree_pairs(table: PathTable, speeds: np.ndarray, ends: np.ndarray, dt: floa
         count = 0
         for g, half in enumerate(span_half[g0:g0 + group].tolist()):
             tree = cKDTree(points[g], balanced_tree=False, compact_nodes=False)
-            pairs = tree.query_pairs(_with_margin(bound + closing * half), output_type="ndarray")
+            pairs = tree.query_pairs(_with_margin(bound + closing * half) + motion.slack, output_type="ndarray")
             if pairs.size:
                 found.append(pairs)
                 spans.append(g)
                 count += len(pairs)
             if found and (count >= MIDDLE_CHUNK or len(spans) >= TREE_FLUSH or g == len(t_mid) - 1):
-                best, bound = _screen_spans(table, speeds, ends, dt, span_lo[g0:], span_hi[g0:], span_half[g0:],
-                                            middle, t_mid, found, spans, best, bound)
+                best, bound = _screen_spans(motion, span_lo[g0:], span_hi[g0:], middle, t_mid, found, spans, best,
+                                            bound, widths)
                 found, spans, count = [], [], 0
     return best
+
+
+def tree_span(motion: FleetMotion, steps: int, closing: float, bound: float) -> int:
+    """Sample steps per k-d tree for :func:`_tree_pairs`: a span of ``S`` steps costs a tree and the refining of the
+    pairs it finds, about ``P (S / PROBE_SPAN)^2`` where ``P`` is the mean count found for spans of ``PROBE_SPAN``
+    steps at ``PROBE_TIMES`` times (the reach of the pairs grows with the span); per step, ``(TREE_COST_PAIRS N +
+    P (S / PROBE_SPAN)^2) / S`` is least at ``S = PROBE_SPAN sqrt(TREE_COST_PAIRS N / P)``, rounded to a power of two
+    in ``TREE_SPAN_RANGE``.  ``closing``: metres two vehicles can close per step; ``bound``: the nearest so far (m)."""
+    from scipy.spatial import cKDTree
+
+    n = motion.table.length.size
+    times = np.floor(np.arange(1, PROBE_TIMES + 1) / (PROBE_TIMES + 1) * steps) * motion.dt
+    where = positions_at(motion.table, times[:, None] * motion.speeds)
+    reach = _with_margin(bound + closing * (PROBE_SPAN // 2)) + motion.slack
+    found = [cKDTree(np.column_stack([p.real, p.imag])).query_pairs(reach, output_type="ndarray").shape[0]
+             for p in where]
+    ideal = PROBE_SPAN * math.sqrt(TREE_COST_PAIRS * n / max(1.0, float(np.mean(found))))
+    lo, hi = TREE_SPAN_RANGE
+    return int(2 ** round(math.log2(min(max(ideal, lo), hi))))
+
+
+def _halvings(span: int) -> tuple[int, ...]:
+    """The block widths ``span / 2, span / 4, ...`` down to ``REFINE_LAST`` steps (at least one width)."""
+    widths = []
+    width = span // 2
+    while width >= REFINE_LAST:
+        widths.append(width)
+        width //= 2
+    return tuple(widths) or (max(1, span),)
 
 
 def _with_margin(distance: float | np.ndarray) -> float | np.ndarray:
@@ -500,34 +695,34 @@ def _with_margin(distance: float | np.ndarray) -> float | np.ndarray:
     return distance * (1.0 + 1e-9) + 1e-300
 
 
-def _screen_spans(table: PathTable, speeds: np.ndarray, ends: np.ndarray, dt: float, span_lo: np.ndarray,
-                  span_hi: np.ndarray, span_half: np.ndarray, middle: np.ndarray, t_mid: np.ndarray,
-                  found: list[np.ndarray], spans: list[int], best: _Best, bound: float) -> tuple[_Best, float]:
+def _screen_spans(motion: FleetMotion, span_lo: np.ndarray, span_hi: np.ndarray, middle: np.ndarray,
+                  t_mid: np.ndarray, found: list[np.ndarray], spans: list[int], best: _Best, bound: float,
+                  widths: Sequence[int]) -> tuple[_Best, float]:
     """The nearest of ``best`` and the pairs ``found[c]`` (P, 2) over the spans ``spans[c]`` (indices into
-    ``span_lo``, ``span_hi`` (steps), ``span_half`` (steps from the middle to the farther end), ``middle`` (the
-    positions there, (G, N) m) and ``t_mid`` (s)): the pairs that can beat the bound (m) over their span are
-    refined (:func:`_refine`).  Returns the nearest and the bound."""
+    ``span_lo``, ``span_hi`` (steps), ``middle`` (the positions there, (G, N) m) and ``t_mid`` (s)): the pairs that
+    can beat the bound (m) over their span (:func:`may_come_within`) are refined (:func:`_refine`, blocks of
+    ``widths`` steps).  Returns the nearest and the bound."""
     pairs = np.concatenate(found)
     span = np.repeat(np.array(spans, dtype=np.intp), [len(part) for part in found])
     i, j = pairs[:, 0], pairs[:, 1]
-    distance = np.abs(middle[span, i] - middle[span, j])
+    p_i, p_j = middle[span, i], middle[span, j]
     t = t_mid[span]
-    live = (t <= ends[i]) & (t <= ends[j])
+    live = (t <= motion.ends[i]) & (t <= motion.ends[j])
     if live.any():
-        bound = min(bound, float(distance[live].min()))
-    near = np.flatnonzero(distance - (speeds[i] + speeds[j]) * (dt * span_half[span]) <= _with_margin(bound))
-    span = span[near]
-    return _refine(table, speeds, ends, dt, i[near], j[near], span_lo[span], span_hi[span], best, bound,
-                   REFINE_BLOCKS)
+        bound = min(bound, float(np.abs(p_i - p_j)[live].min()))
+    lo, hi = span_lo[span], span_hi[span]
+    near = may_come_within(motion, i, j, t, lo * motion.dt, (hi - 1) * motion.dt, p_i, p_j, _with_margin(bound))
+    return _refine(motion, i[near], j[near], lo[near], hi[near], best, bound, widths)
 
 
-def _refine(table: PathTable, speeds: np.ndarray, ends: np.ndarray, dt: float, i: np.ndarray, j: np.ndarray,
-            k0: np.ndarray, k1: np.ndarray, best: _Best, bound: float, widths: Sequence[int]) -> tuple[_Best, float]:
+def _refine(motion: FleetMotion, i: np.ndarray, j: np.ndarray, k0: np.ndarray, k1: np.ndarray, best: _Best,
+            bound: float, widths: Sequence[int]) -> tuple[_Best, float]:
     """The nearest of ``best`` and pairs ``(i[c], j[c])`` over the sample steps ``[k0[c], k1[c])``, coarse to fine:
-    each range is cut into blocks of ``widths[0]`` steps, a pair's distance at a block's middle bounds it over
-    the block (it changes by at most ``(v_i + v_j) dt`` per step), the blocks that can beat ``bound`` (m, a live
-    distance that occurs) are refined with ``widths[1:]`` and, at the last width, scanned step by step.
-    Returns the nearest and the bound."""
+    each range is cut into blocks of ``widths[0]`` steps, the pair's motion at a block's middle bounds its
+    distance over the block (:func:`may_come_within`), the blocks that can beat ``bound`` (m, a live distance that
+    occurs) are refined with ``widths[1:]`` and, at the last width, scanned step by step.  Returns the nearest
+    and the bound."""
+    table, speeds, ends, dt = motion.table, motion.speeds, motion.ends, motion.dt
     width = widths[0]
     fan = int(-(-int(np.max(k1 - k0, initial=0)) // width))
     rows = max(1, MIDDLE_CHUNK // max(1, fan))
@@ -538,16 +733,14 @@ def _refine(table: PathTable, speeds: np.ndarray, ends: np.ndarray, dt: float, i
         inside = start < stop
         a, b, start, stop = a[inside], b[inside], start[inside], stop[inside]
         mid = start + (stop - start) // 2
-        half = np.maximum(mid - start, stop - 1 - mid)
         t_mid = mid * dt
-        distance = np.abs(positions_at(table, t_mid * speeds[a], a) - positions_at(table, t_mid * speeds[b], b))
+        p_a, p_b = positions_at(table, t_mid * speeds[a], a), positions_at(table, t_mid * speeds[b], b)
         live = (t_mid <= ends[a]) & (t_mid <= ends[b])
         if live.any():
-            bound = min(bound, float(distance[live].min()))
-        near = np.flatnonzero(distance - half * (speeds[a] + speeds[b]) * dt <= _with_margin(bound))
+            bound = min(bound, float(np.abs(p_a - p_b)[live].min()))
+        near = may_come_within(motion, a, b, t_mid, start * dt, (stop - 1) * dt, p_a, p_b, _with_margin(bound))
         if len(widths) > 1:
-            best, bound = _refine(table, speeds, ends, dt, a[near], b[near], start[near], stop[near], best, bound,
-                                  widths[1:])
+            best, bound = _refine(motion, a[near], b[near], start[near], stop[near], best, bound, widths[1:])
         else:
             best = _scan(table, speeds, ends, dt, start[near], stop[near], a[near], b[near], best, width)
         bound = min(bound, best[0])
@@ -573,7 +766,8 @@ def _nearest_at_start(table: PathTable, n: int) -> _Best:
 
 
 def _plan_each(requests: list[dict]) -> list[Trajectory | CCCPlannerError]:
-    """:func:`ccc_planner.plan` of every request (the float code path; faster than a batch for a few)."""
+    """:func:`ccc_planner.plan` of every request, each result the path or its error (objectives other than
+    ``paper``, which :func:`~ccc_planner.batch.plan_batch` also plans one by one)."""
     out: list[Trajectory | CCCPlannerError] = []
     for request in requests:
         try:
@@ -581,6 +775,60 @@ def _plan_each(requests: list[dict]) -> list[Trajectory | CCCPlannerError]:
         except CCCPlannerError as error:
             out.append(error)
     return out
+
+
+def plan_reachable(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_mins: np.ndarray,
+                   reach: ReachableIntervals, pieces: np.ndarray) -> list[Trajectory | CCCPlannerError]:
+    """Paper-objective paths of N queries whose poses (N, 3) and r_mins (N,) (metres, radians) are validated and
+    whose reachable sets ``reach`` and Dubins pieces ``pieces`` (8, 3, N) are computed already
+    (:func:`ccc_planner.reachability.intervals_and_pieces_unchecked` of the same arrays): what
+    :func:`~ccc_planner.batch.plan_batch` does in this process (the same checks of the lengths, in metres, the
+    same snapping into the set, the same vectorised search, so the same paths and
+    errors), without parsing each request or computing the sets again.  Each result is the path or its error."""
+    results: list[Trajectory | CCCPlannerError | None] = [None] * lengths.size
+    checked = np.isfinite(lengths) & (lengths >= 0.0) & (lengths <= MAX_LENGTH_RATIO * r_mins)
+    for j in np.flatnonzero(~checked).tolist():  # as plan_batch: validated_query names the length
+        try:
+            validated_query(starts[j].tolist(), goals[j].tolist(), float(lengths[j]), float(r_mins[j]), "paper")
+        except InvalidInputError as error:
+            results[j] = error
+    inside, targets = _contained_and_snapped(reach, np.where(checked, lengths, 0.0), r_mins)  # checked: finite
+    for j in np.flatnonzero(checked & ~inside).tolist():
+        intervals = length_intervals(float(reach.l_m[j]), float(reach.l1[j]), float(reach.l2[j]),
+                                     bool(reach.has_gap[j]), bool(reach.class_code[j] == 0), float(r_mins[j]))
+        results[j] = UnreachableLengthError(float(lengths[j]), intervals)
+    todo = np.flatnonzero(checked & inside)
+    for lo in range(0, todo.size, PLAN_CHUNK):
+        part = todo[lo:lo + PLAN_CHUNK]
+        paths = choose_paths(starts[part], goals[part], targets[part], r_mins[part], pieces[:, :, part])
+        for j, path in zip(part.tolist(), paths):
+            length = float(lengths[j])
+            if isinstance(path, Trajectory):
+                results[j] = with_desired_length(path, length)
+            else:
+                scale = problem_scale(tuple(starts[j]), tuple(goals[j]), length, float(r_mins[j]))
+                results[j] = PlanningFailure(
+                    f"no CCC path of length {length!r} found (scale {scale:.3g} m) although reachable")
+    return results  # type: ignore[return-value]
+
+
+def _contained_and_snapped(reach: ReachableIntervals, lengths: np.ndarray, r_mins: np.ndarray
+                           ) -> tuple[np.ndarray, np.ndarray]:
+    """Which lengths (metres) lie in their sets (:func:`ccc_planner.reachability.intervals_contain`, vectorised)
+    and the lengths snapped into them (:func:`ccc_planner.reachability.snap_length`): the operations of
+    :func:`~ccc_planner.batch.plan_batch`, so the same decisions and lengths."""
+    l_m, coincident = reach.l_m, reach.class_code == 0
+    with np.errstate(invalid="ignore"):  # l1, l2 are nan where there is no gap
+        upper = np.where(coincident, l_m, np.maximum(reach.l1, l_m))
+        two = reach.has_gap & (coincident | (upper < reach.l2))  # [l_m, upper] u [lower, inf), else [l_m, inf)
+    upper = np.where(two, upper, np.inf)
+    lower = np.where(coincident, TWO_PI * r_mins, reach.l2)
+    eps = ACCEPT_TOL * np.maximum(np.maximum(1.0, lengths), r_mins)  # as intervals_contain
+    inside = ((l_m - eps <= lengths) & (lengths <= upper + eps)) | (two & (lower - eps <= lengths))
+    first = np.minimum(np.maximum(lengths, l_m), upper)
+    second = np.maximum(lengths, lower)
+    use_second = two & (np.abs(second - lengths) < np.abs(first - lengths))
+    return inside, np.where(use_second, second, first)
 
 
 def plan_fleet(vehicles: Sequence[FleetVehicle | Mapping], earliest: float = 0.0, latest: float | None = None,
@@ -613,8 +861,8 @@ def plan_fleet(vehicles: Sequence[FleetVehicle | Mapping], earliest: float = 0.0
         resolution = _finite(resolution, "resolution")
         if resolution <= 0.0:
             raise InvalidInputError("resolution", resolution, "must be > 0 (or None: no separation)")
-    scalar = client is None and len(fleet.ids) <= SMALL_FLEET
-    sets = _time_sets(fleet, scalar)
+    reach, pieces = intervals_and_pieces_unchecked(fleet.starts, fleet.goals, fleet.r_mins)  # once: F and paths
+    sets = arrival_time_sets(reach, fleet.r_mins, fleet.speeds, fleet.offsets)
     everywhere = _common(sets)
     feasible = time_sets.clipped(everywhere, *window)
     if not feasible:
@@ -630,15 +878,18 @@ def plan_fleet(vehicles: Sequence[FleetVehicle | Mapping], earliest: float = 0.0
                     f"{arrival:.9g} s")
     arrivals = np.maximum(arrival + fleet.offsets, 0.0)  # T >= -offset: only round-off can go below 0
     lengths = fleet.speeds * arrivals
-    requests = [{"start": a, "goal": b, "length": length, "r_min": r, "objective": objective}
-                for a, b, length, r in zip(fleet.starts.tolist(), fleet.goals.tolist(), lengths.tolist(),
-                                           fleet.r_mins.tolist())]
-    if scalar:
-        paths = _plan_each(requests)
+    if client is None and objective == "paper":
+        paths = plan_reachable(fleet.starts, fleet.goals, lengths, fleet.r_mins, reach, pieces)
     else:
-        from .batch import plan_batch  # here: importing ccc_planner does not pay for the process pools
+        requests = [{"start": a, "goal": b, "length": length, "r_min": r, "objective": objective}
+                    for a, b, length, r in zip(fleet.starts.tolist(), fleet.goals.tolist(), lengths.tolist(),
+                                               fleet.r_mins.tolist())]
+        if client is None:
+            paths = _plan_each(requests)
+        else:
+            from .batch import plan_batch  # here: importing ccc_planner does not pay for the process pools
 
-        paths = plan_batch(requests, client=client)
+            paths = plan_batch(requests, client=client)
     for index, path in enumerate(paths):
         if isinstance(path, InvalidInputError):  # e.g. a length beyond the supported range
             label = f"vehicles[{index}]" + ("" if fleet.ids[index] == index else f" (id {fleet.ids[index]!r})")
@@ -660,5 +911,7 @@ def plan_fleet(vehicles: Sequence[FleetVehicle | Mapping], earliest: float = 0.0
                      window=window, vehicle_times=_as_intervals(sets), **extra)
 
 
-__all__ = ["FleetColumns", "FleetPlan", "FleetVehicle", "InfeasibleArrivalError", "PathTable", "feasible_arrival_times",
-           "min_separation", "path_table", "plan_fleet", "positions_at", "vehicle_time_sets"]
+__all__ = ["FleetColumns", "FleetMotion", "FleetPlan", "FleetVehicle", "InfeasibleArrivalError", "PathTable",
+           "arrival_time_sets", "checked_table", "feasible_arrival_times", "fleet_motion", "may_come_within",
+           "min_separation", "motion_at", "path_table", "plain_table", "plan_fleet", "plan_reachable", "positions_at",
+           "tree_span", "vehicle_time_sets"]

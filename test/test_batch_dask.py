@@ -17,7 +17,6 @@ from fleet_cases import random_fleet
 from test_batch import _assert_same, _requests
 
 from ccc_planner import batch
-from ccc_planner import fleet as fleet_module
 from ccc_planner.batch import plan_batch
 from ccc_planner.cli import main
 from ccc_planner.errors import InvalidInputError
@@ -112,14 +111,15 @@ def test_the_core_imports_without_distributed():
     assert done.stdout.strip() == "5.0"
 
 
-def test_fleets_above_small_fleet_use_plan_batch(monkeypatch):
-    """The vectorised path is what plan_fleet(client=...) and large fleets run (checked against the oracle in
-    test_fleet.py); a fleet at the threshold still takes the float path."""
+def test_only_a_fleet_on_a_cluster_uses_plan_batch(cluster, monkeypatch):
+    """plan_fleet(client=...) searches the paths through plan_batch on the cluster; without a client it searches in
+    this process from the sets it computed (fleet.plan_reachable, the same paths: test_fleet.py)."""
     calls = []
     original = batch.plan_batch
     monkeypatch.setattr(batch, "plan_batch", lambda requests, client=None: calls.append(len(requests))
-                        or original(requests))
-    vehicles = random_fleet(np.random.default_rng(1), size=fleet_module.SMALL_FLEET + 1, kinds=("random",))
-    plan_fleet(vehicles, resolution=None)
-    plan_fleet(vehicles[:-1], resolution=None)
-    assert calls == [fleet_module.SMALL_FLEET + 1]
+                        or original(requests, client=client))
+    vehicles = random_fleet(np.random.default_rng(1), size=33, kinds=("random",))
+    here = plan_fleet(vehicles, resolution=None)
+    assert calls == []
+    there = plan_fleet(vehicles, resolution=None, client=cluster[1])
+    assert calls == [33] and [p.to_dict() for p in there.paths] == [p.to_dict() for p in here.paths]

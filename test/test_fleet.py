@@ -27,8 +27,8 @@ from hypothesis import strategies as st
 from test_plotting import check_png, png_size
 from validator import assert_valid_path
 
+from ccc_planner import batch, time_sets
 from ccc_planner import fleet as fleet_module
-from ccc_planner import time_sets
 from ccc_planner.cli import dumps, main, path_result
 from ccc_planner.errors import CCCPlannerError, InvalidInputError, UnreachableLengthError
 from ccc_planner.fleet import FleetVehicle, InfeasibleArrivalError, feasible_arrival_times, plan_fleet
@@ -67,9 +67,8 @@ def test_random_fleets_match_the_oracle(part):
     assert not failures, failures[:5]
 
 
-def test_vectorised_path_matches_the_oracle(monkeypatch):
-    """Fleets planned with the vectorised sets and plan_batch (what large fleets use) agree with the oracle."""
-    monkeypatch.setattr(fleet_module, "SMALL_FLEET", 0)
+def test_fleets_of_every_pair_kind_match_the_oracle():
+    """Fleets of every pair kind (coincident, equal, straight ahead besides random and Oc) agree with the oracle."""
     rng = np.random.default_rng(7)
     kinds = ("random", "random", "oc_gap", "coincident", "equal", "straight_ahead")
     failures = []
@@ -81,14 +80,104 @@ def test_vectorised_path_matches_the_oracle(monkeypatch):
     assert not failures, failures[:5]
 
 
-def test_float_and_vectorised_sets_agree(monkeypatch):
+def test_vectorised_sets_agree_with_the_float_sets():
+    """F from the vectorised sets equals the pairwise intersection of every vehicle's reachable_lengths (1e-12)."""
     rng = np.random.default_rng(11)
-    fleets = [random_fleet(rng, kinds=("random", "oc_gap", "coincident", "equal")) for _ in range(40)]
-    scalar = [feasible_arrival_times(f, earliest=-math.inf) for f in fleets]
-    monkeypatch.setattr(fleet_module, "SMALL_FLEET", 0)
-    vectorised = [feasible_arrival_times(f, earliest=-math.inf) for f in fleets]
-    for a, b in zip(scalar, vectorised):
-        assert same_intervals(a, b, 1e-12)
+    for fleet in (random_fleet(rng, kinds=("random", "oc_gap", "coincident", "equal")) for _ in range(40)):
+        assert same_intervals(feasible_arrival_times(fleet, earliest=-math.inf), oracle_feasible(fleet), 1e-12)
+
+
+def test_the_sets_are_computed_once_and_the_paths_searched_together(monkeypatch):
+    """plan_fleet computes the fleet's reachable sets once (vectorised) and searches every path in one vectorised
+    search from them: no plan() per vehicle, no second reachability, no plan_batch without a cluster."""
+    calls = {"sets": 0, "search": 0}
+    sets, search = fleet_module.intervals_and_pieces_unchecked, fleet_module.choose_paths
+
+    def counted(name, fn):
+        def wrapper(*args, **kwargs):
+            calls[name] += 1
+            return fn(*args, **kwargs)
+        return wrapper
+
+    monkeypatch.setattr(fleet_module, "intervals_and_pieces_unchecked", counted("sets", sets))
+    monkeypatch.setattr(fleet_module, "choose_paths", counted("search", search))
+    monkeypatch.setattr(fleet_module, "plan", None)  # a call would raise TypeError
+    monkeypatch.setattr(batch, "plan_batch", None)
+    fleet = random_fleet(np.random.default_rng(5), size=10, kinds=("random", "oc_gap", "coincident"))
+    result = plan_fleet(fleet)
+    assert calls == {"sets": 1, "search": 1}
+    assert not check_fleet(fleet, planner=lambda vehicles, **options: result)
+
+
+@pytest.mark.parametrize("chunk", [7, 1024])
+def test_plan_reachable_is_plan_batch(chunk, monkeypatch):
+    """The in-process search from computed sets gives plan_batch's paths and errors (lengths that are unreachable,
+    beyond the supported range, infinite), object for object, whatever its chunks: what the cluster path
+    (plan_batch) returns too."""
+    monkeypatch.setattr(fleet_module, "PLAN_CHUNK", chunk)
+    rng = np.random.default_rng(21)
+    n = 300
+    starts, goals = rng.uniform(-10, 10, (n, 3)), rng.uniform(-10, 10, (n, 3))
+    r_mins = rng.choice([1.0, 0.5, 2.0], n)
+    lengths = rng.uniform(0.0, 45.0, n)
+    lengths[:3] = (math.inf, 2e12, -1.0)
+    goals[3] = starts[3]  # coincident poses: length 0 or 2 pi r_min and beyond
+    lengths[3:5] = (0.0, 1.0)
+    goals[4] = starts[4]
+    columns = fleet_module.FleetColumns([{"start": a, "goal": b, "r_min": r} for a, b, r in
+                                         zip(starts.tolist(), goals.tolist(), r_mins.tolist())])
+    reach, pieces = fleet_module.intervals_and_pieces_unchecked(columns.starts, columns.goals, columns.r_mins)
+    here = fleet_module.plan_reachable(columns.starts, columns.goals, lengths, columns.r_mins, reach, pieces)
+    there = batch.plan_batch([{"start": a, "goal": b, "length": length, "r_min": r} for a, b, length, r in
+                              zip(starts.tolist(), goals.tolist(), lengths.tolist(), r_mins.tolist())])
+    kinds = [type(x).__name__ for x in here]
+    assert kinds == [type(x).__name__ for x in there]
+    assert {"Trajectory", "InvalidInputError", "UnreachableLengthError"} <= set(kinds)
+    for a, b, length, r, path, other in zip(starts, goals, lengths, r_mins, here, there):
+        if isinstance(path, Exception):
+            assert str(path) == str(other)
+        else:
+            assert path.to_dict() == other.to_dict()
+            assert_valid_path(path, tuple(a), tuple(b), float(length), float(r))
+
+
+PLAIN_FLEETS = [
+    [{"start": [0, 0, 0], "goal": [5, 1, 1], "r_min": 2, "speed": 3, "offset": -1, "id": "ints"}],
+    [FleetVehicle((0.0, 0.0, 0.0), (3.0, 4.0, 2e4)), {"start": (1.0, 2.0, -3e5), "goal": [1.0, 2.0, 0.0]}],
+    [{"start": [0.0, 0.0, 0.0], "goal": [1e12 - 1e-3, 0.0, 0.0]}],  # near the largest supported distance
+    [{"start": [9.99e6, 0.0, 0.0], "goal": [9.99e6, 1.0, 0.0]}],  # near the largest supported coordinate
+    [{"start": [0.0, 0.0, 0.0], "goal": [0.0, 0.0, 1.0], "r_min": 1.5e-100}],  # near the smallest radius
+]
+NOT_PLAIN_FLEETS = [
+    [{"start": np.array([0.0, 0.0, 0.0]), "goal": [1.0, 2.0, 3.0]}],  # numpy arrays and numbers
+    [{"start": [np.float64(0.5), 0.0, 0.0], "goal": [1.0, 2.0, 3.0], "speed": np.float32(2.0)}],
+    [{"start": [0.0, 0.0, 0.0], "goal": [1.0, 2.0, 3.0], "r_min": True}],  # refused: not a number
+    [{"start": [0.0, 0.0, 0.0], "goal": [1e12 + 1.0, 0.0, 0.0]}],  # refused: beyond the supported distance
+    [{"start": [0.0, 0.0, 0.0], "goal": [1.0, 2.0, 2 ** 1100]}],  # refused: beyond the float range
+    [{"start": [0.0, 0.0, 0.0], "goal": [1.0, 0.0, 0.0], "speed": -1}],  # refused: speed <= 0
+]
+
+
+@pytest.mark.parametrize("fleet, is_plain", [(f, True) for f in PLAIN_FLEETS] + [(f, False) for f in NOT_PLAIN_FLEETS])
+def test_vectorised_input_checks_are_the_per_vehicle_checks(fleet, is_plain, monkeypatch):
+    """Plain fleets (floats and ints in lists and tuples) are checked vectorised, the same table as the per-vehicle
+    checks, bounds of the supported range included; anything else, and any bad value, goes through the per-vehicle
+    checks (the very error naming vehicle and field)."""
+    plain = fleet_module.plain_table(fleet)
+    assert (plain is not None) == is_plain
+    try:
+        ids, table = fleet_module.checked_table(fleet)
+    except InvalidInputError as error:
+        expected: object = error
+        assert plain is None
+    else:
+        expected = (ids, table.tolist())
+        if plain is not None:
+            assert (plain[0], plain[1].tolist()) == expected
+    monkeypatch.setattr(fleet_module, "checked_table", None)  # plain fleets do not call it
+    if plain is not None:
+        columns = fleet_module.FleetColumns(fleet)
+        assert np.hstack([columns.starts, columns.goals]).tolist() == [row[:6] for row in expected[1]]
 
 
 def test_example_1_gap_and_a_coincident_vehicle_leave_an_isolated_time():
@@ -340,6 +429,69 @@ def test_refined_tree_separation_equals_the_scan_of_every_pair(span, widths, mon
     monkeypatch.setattr(fleet_module, "ALL_PAIRS_VEHICLES", 1000)  # every pair, by blocks of another width
     monkeypatch.setattr(fleet_module, "SCREEN_BLOCK", span // 2)
     assert fleet_module.min_separation(result.paths, result.speeds, result.arrival_times, 0.13) == expected
+
+
+def test_the_span_adapts_to_the_fleet_and_the_separation_stays_the_scan(monkeypatch):
+    """A sparse fleet gets long spans per k-d tree (few trees), a dense one short ones (few pairs per tree); either
+    way the separation is that of comparing every pair at every sample time."""
+    fleet = random_fleet(np.random.default_rng(61), size=30, kinds=("random", "oc_gap"))
+    sparse = [{**v, "start": [25.0 * v["start"][0], 25.0 * v["start"][1], v["start"][2]],
+               "goal": [25.0 * v["goal"][0], 25.0 * v["goal"][1], v["goal"][2]]} for v in fleet]
+    dense = random_fleet(np.random.default_rng(62), size=30, kinds=("random", "equal"))
+    monkeypatch.setattr(fleet_module, "ALL_PAIRS_VEHICLES", 1)
+    spans = []
+    for vehicles in (sparse, dense):
+        result = plan_fleet(vehicles, resolution=None)
+        speeds, ends = np.array(result.speeds), np.array(result.arrival_times)
+        dt = 0.3 / speeds.max()
+        table = fleet_module.path_table(result.paths)
+        motion = fleet_module.fleet_motion(table, speeds, ends, dt)
+        steps = int(np.floor(ends.max() / dt)) + 1
+        spans.append(fleet_module.tree_span(motion, steps, 2.0 * speeds.max() * dt, 0.0))
+        expected = _scan_every_pair(result, 0.3)
+        assert fleet_module.min_separation(result.paths, result.speeds, result.arrival_times, 0.3) == expected
+    assert spans[0] > fleet_module.PROBE_SPAN > spans[1]
+
+
+def test_the_motion_bound_keeps_every_block_that_comes_within_the_limit():
+    """may_come_within (the large-fleet screen: the speeds' bound and the second-order one from the relative
+    velocity and the paths' curvature) keeps every (pair, block of sample times) whose nearest sampled distance is
+    within the limit (blocks across arrivals included: offsets), and it screens: it drops more far blocks than the
+    speeds' bound alone would."""
+    rng = np.random.default_rng(31)
+    size = 24
+    fleet = random_fleet(rng, size=size, kinds=("random", "oc_gap", "equal"))
+    for vehicle in fleet:  # arrivals spread over the horizon
+        vehicle["offset"] = float(rng.uniform(-3.0, 3.0))
+    result = plan_fleet(fleet, resolution=None)
+    speeds, ends = np.array(result.speeds), np.array(result.arrival_times)
+    table, positions_at = fleet_module.path_table(result.paths), fleet_module.positions_at
+    dt = 0.05 / speeds.max()
+    steps = int(ends.max() / dt) + 1
+    motion = fleet_module.fleet_motion(table, speeds, ends, dt)
+    count = 6000
+    a = rng.integers(0, size, count)
+    b = (a + rng.integers(1, size, count)) % size
+    k0 = rng.integers(0, steps, count)
+    k1 = np.minimum(k0 + rng.choice([1, 2, 5, 16, 33, 64], count), steps)
+    nearest = np.full(count, np.inf)
+    for offset in range(64):  # every sample of every block (clamped positions: arrived vehicles stand still)
+        k = np.minimum(k0 + offset, k1 - 1)
+        t = k * dt
+        gap = np.abs(positions_at(table, t * speeds[a], a) - positions_at(table, t * speeds[b], b))
+        nearest = np.minimum(nearest, gap)
+    mid = k0 + (k1 - k0) // 2
+    t_mid = mid * dt
+    p_a, p_b = positions_at(table, t_mid * speeds[a], a), positions_at(table, t_mid * speeds[b], b)
+    tau = np.maximum(t_mid - k0 * dt, (k1 - 1) * dt - t_mid)
+    screened = 0
+    for limit in (0.0, 0.05, 0.3, 1.0, 3.0):
+        kept = fleet_module.may_come_within(motion, a, b, t_mid, k0 * dt, (k1 - 1) * dt, p_a, p_b, limit)
+        assert set(np.flatnonzero(nearest <= limit).tolist()) <= set(kept.tolist())
+        speeds_bound = np.count_nonzero(np.abs(p_a - p_b) - (speeds[a] + speeds[b]) * tau <= limit)
+        assert kept.size <= speeds_bound
+        screened += speeds_bound - kept.size
+    assert screened > 0
 
 
 def test_positions_match_sample_trajectory():
