@@ -2,8 +2,9 @@
 
     ros2 launch ccc_planner ccc_planner.launch.py [params_file:=/path/to/params.yaml] [namespace:=robot1]
         [goal_topic:=ccc_goal_pose] [initialpose_topic:=ccc_initialpose] [path_topic:=ccc_path]
+        [odom_topic:=/robot1/odometry/filtered]
 
-The ``*_topic`` arguments remap the node's inputs ``goal_pose`` / ``initialpose`` and its output ``path``
+The ``*_topic`` arguments remap the node's inputs ``goal_pose`` / ``initialpose`` / ``odom`` and its output ``path``
 (relative names resolve in ``namespace``). Next to Nav2, which listens on ``goal_pose`` (bt_navigator) and
 ``initialpose`` (AMCL) itself, remap the inputs so one RViz click does not drive both (docs/ros_api.md, "In a Nav2
 system"). Needs the ROS 2 ``launch`` / ``launch_ros`` packages (part of a normal Jazzy install; not on
@@ -23,6 +24,7 @@ TOPIC_ARGUMENTS = (
     ("goal_topic", "goal_pose", "topic of the goal pose (geometry_msgs/PoseStamped)"),
     ("initialpose_topic", "initialpose", "topic of the start pose from RViz's 2D Pose Estimate"),
     ("path_topic", "path", "topic of the published nav_msgs/Path"),
+    ("odom_topic", "odom", "topic of the vehicle's nav_msgs/Odometry (start_source odometry, the ~/arrive action)"),
 )
 
 

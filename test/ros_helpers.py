@@ -25,7 +25,7 @@ os.environ.setdefault("ROS_PYTHON_CHECK_FIELDS", "1")
 
 import rclpy  # noqa: E402
 from ament_index_python.packages import get_package_prefix  # noqa: E402
-from geometry_msgs.msg import PoseStamped  # noqa: E402
+from geometry_msgs.msg import PoseStamped, PoseWithCovariance  # noqa: E402
 from rclpy.context import Context  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
@@ -421,3 +421,21 @@ class TrajectoryView:
         self.word = msg.word
         self.length = msg.length
         self.changeover_points = [(p.x, p.y) for p in msg.changeover_points]
+
+
+def odometry_msg(x: float, y: float, theta: float, stamp_ns: int, frame: str = "map") -> Any:
+    """A nav_msgs/Odometry at a planar pose (metres, radians), stamped ``stamp_ns``."""
+    from nav_msgs.msg import Odometry
+
+    pose = pose_msg(x, y, theta, frame, stamp_ns)
+    return Odometry(header=pose.header, child_frame_id="base_link", pose=PoseWithCovariance(pose=pose.pose))
+
+
+def odometry_along(path: Any, every: int = 1) -> list[Any]:
+    """Odometry of a vehicle that passes every ``every``-th pose of a time-stamped nav_msgs/Path (and its
+    last) exactly when the pose's stamp says."""
+    poses = list(path.poses[::every])
+    if path.poses and poses[-1] is not path.poses[-1]:
+        poses.append(path.poses[-1])
+    return [odometry_msg(p.pose.position.x, p.pose.position.y, yaw_of(p.pose.orientation), stamp_ns(p.header.stamp),
+                         p.header.frame_id) for p in poses]

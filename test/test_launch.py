@@ -30,7 +30,8 @@ ROOT = FsPath(__file__).resolve().parent.parent
 LAUNCH_FILE = ROOT / "launch" / "ccc_planner.launch.py"
 PARAMS_FILE = ROOT / "config" / "ccc_planner.yaml"
 #: The launch file's topic arguments and the node topic each remaps (docs/ros_api.md: "In a Nav2 system").
-TOPIC_ARGUMENTS = {"goal_topic": "goal_pose", "initialpose_topic": "initialpose", "path_topic": "path"}
+TOPIC_ARGUMENTS = {"goal_topic": "goal_pose", "initialpose_topic": "initialpose", "path_topic": "path",
+                   "odom_topic": "odom"}
 
 
 @pytest.fixture(scope="module")

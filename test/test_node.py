@@ -42,6 +42,7 @@ from validator import assert_valid_path  # noqa: E402
 from visualization_msgs.msg import Marker, MarkerArray  # noqa: E402
 
 from ccc_planner import reachable_lengths  # noqa: E402
+from ccc_planner.arrival import ArrivalSettings  # noqa: E402
 from ccc_planner.errors import InvalidInputError, format_intervals  # noqa: E402
 from ccc_planner.ros import node as node_module  # noqa: E402
 from ccc_planner.ros import planning as planning_module  # noqa: E402
@@ -305,7 +306,11 @@ def test_qos_volatile_inputs_and_late_subscriber_gets_latched_plan(ros: RosEnv, 
         "goal_pose": "geometry_msgs/msg/PoseStamped",
         "desired_length": "std_msgs/msg/Float64",
         "desired_arrival_time": "std_msgs/msg/Float64",
+        "arrival_deadline": "builtin_interfaces/msg/Time",
     }
+    (odom,) = ros.probe.get_subscriptions_info_by_topic(f"{planner.ns}/odom")
+    assert odom.topic_type == "nav_msgs/msg/Odometry" and odom.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
+    assert odom.qos_profile.durability == DurabilityPolicy.VOLATILE
     outputs = {
         "path": "nav_msgs/msg/Path",
         "changeover_markers": "visualization_msgs/msg/MarkerArray",
@@ -584,6 +589,45 @@ def test_compute_path_service(service_planner: Planner) -> None:
     assert bogus.error_code == R.INVALID_INPUT and "objective" in bogus.error_msg
 
 
+def test_service_objectives_continuous_and_nearest(service_planner: Planner) -> None:
+    """Issue 13: ``continuous`` (the paper's deformation) and ``nearest`` (keep the family of ``reference``)."""
+    cont = compute(service_planner, _request(pose_msg(*START), pose_msg(*GOAL), LENGTH, "continuous"))
+    assert cont.error_code == R.NONE, cont.error_msg
+    assert_valid_path(TrajectoryView(cont.trajectory), START, GOAL, LENGTH, 1.0)
+    assert [(i.lower, i.upper) for i in cont.reachable] == [
+        pytest.approx(iv) for iv in reachable_lengths(START, GOAL, 1.0).intervals]
+    # nearest without a reference: refused, naming the field
+    alone = compute(service_planner, _request(pose_msg(*START), pose_msg(*GOAL), LENGTH, "nearest"))
+    assert alone.error_code == R.INVALID_INPUT and "reference" in alone.error_msg, alone.error_msg
+    # nearest with the previous path, 1 % longer: a valid path of the new length in the reference's family
+    request = _request(pose_msg(*START), pose_msg(*GOAL), LENGTH * 1.01, "nearest")
+    request.reference = cont.trajectory
+    near = compute(service_planner, request)
+    assert near.error_code == R.NONE, near.error_msg
+    assert_valid_path(TrajectoryView(near.trajectory), START, GOAL, LENGTH * 1.01, 1.0)
+    assert near.trajectory.word == cont.trajectory.word
+    assert math.copysign(1, near.trajectory.r1) == math.copysign(1, cont.trajectory.r1)
+    assert math.copysign(1, near.trajectory.r3) == math.copysign(1, cont.trajectory.r3)
+    # the same length again: the reference itself
+    request.desired_length = LENGTH
+    same = compute(service_planner, request)
+    for a, b in zip(same.trajectory.segments, cont.trajectory.segments, strict=True):
+        assert (a.end_x, a.end_y, a.length) == pytest.approx((b.end_x, b.end_y, b.length), abs=1e-9)
+    # a malformed reference: refused, naming it
+    request.reference.segments[0].length = math.nan
+    bad = compute(service_planner, request)
+    assert bad.error_code == R.INVALID_INPUT and "reference.segments[0]" in bad.error_msg, bad.error_msg
+
+
+def test_continuous_objective_parameter(ros: RosEnv) -> None:
+    p = Planner(ros, {"objective": "continuous"})
+    try:
+        p.send(pose_msg(*START), pose_msg(*GOAL), LENGTH)
+        check_plan(*p.wait_plan(LENGTH), START, GOAL, LENGTH)
+    finally:
+        p.close()
+
+
 def test_long_path_is_sampled_coarser(service_planner: Planner, monkeypatch) -> None:
     monkeypatch.setattr(planning_module, "MAX_PATH_POSES", 40)
     resp = compute(service_planner, _request(pose_msg(*START), pose_msg(*GOAL), LENGTH))
@@ -651,7 +695,12 @@ def test_get_reachable_lengths_refusals(service_planner: Planner, request_kwargs
         ("path_resolution", -0.1),
         ("speed", 0.0),
         ("objective", "fastest"),
+        ("objective", "nearest"),  # needs a previous path: only a request names it
         ("objective", 3.0),
+        ("start_source", "gps"),
+        ("replan_period", 0.0),
+        ("feedback_rate", -1.0),
+        ("autostart", "yes"),
         ("global_frame", "/map"),
         ("clear_on_failure", "yes"),
     ],
@@ -681,6 +730,17 @@ def test_parameter_descriptors_and_valid_change(ros: RosEnv) -> None:
             "objective": "paper",
             "clear_on_failure": True,
             "speed": 1.0,
+            "autostart": True,
+            "start_source": "topic",
+            # the arrival controller's own defaults (one home: ArrivalSettings)
+            "replan_period": ArrivalSettings.replan_period,
+            "replan_distance": ArrivalSettings.replan_distance,
+            "replan_time_tolerance": ArrivalSettings.replan_time_tolerance,
+            "goal_tolerance": ArrivalSettings.goal_tolerance,
+            "goal_heading_tolerance": ArrivalSettings.goal_heading_tolerance,
+            "arrival_grace_time": ArrivalSettings.grace_time,
+            "feedback_rate": 10.0,
+            "odometry_timeout": 1.0,
         }
         ok = node.set_parameters(
             [
@@ -855,7 +915,7 @@ def test_sim_time_without_any_time_waits_for_clock(ros: RosEnv) -> None:
     p = Planner(ros, sim_time=True)
     try:
         p.send(pose_msg(*START), pose_msg(*GOAL), LENGTH)
-        assert wait_for(lambda: p.node._inputs_complete() and p.node._clock_poll is not None)
+        assert wait_for(lambda: p.node.topics.inputs_complete() and p.node.topics.clock_poll is not None)
         assert not p.path.snapshot(), "planned although there is no time to stamp with"
         _publish_clock(p, 7_000_000_000)
         path, _, _ = p.wait_plan(LENGTH)

@@ -179,7 +179,7 @@ def test_service_request_and_response_fields(ros_env):
 
     assert _fields(ComputePath.Request) == {
         "start": "geometry_msgs/PoseStamped", "goal": "geometry_msgs/PoseStamped",
-        "desired_length": "double", "objective": "string",
+        "desired_length": "double", "objective": "string", "reference": "ccc_planner_msgs/CCCTrajectory",
     }
     assert _fields(ComputePath.Response)["path"] == "nav_msgs/Path"
     assert _fields(ComputePath.Response)["trajectory"] == "ccc_planner_msgs/CCCTrajectory"
@@ -191,6 +191,28 @@ def test_service_request_and_response_fields(ros_env):
                        ("shortest_length", "double"), ("shortest_word", "string"), ("l1", "double"),
                        ("l2", "double")]:
         assert resp[name] == kind, name
+
+
+def test_arrive_action_has_the_documented_fields(ros_env):
+    from ccc_planner_msgs.action import Arrive
+
+    assert _fields(Arrive.Goal) == {
+        "goal": "geometry_msgs/PoseStamped", "deadline": "builtin_interfaces/Time",
+        "time_to_arrive": "builtin_interfaces/Duration", "objective": "string",
+    }
+    assert _fields(Arrive.Result) == {
+        "error_code": "uint16", "error_msg": "string", "arrival_time": "builtin_interfaces/Time",
+        "arrival_error": "double", "position_error": "double", "heading_error": "double", "replans": "uint32",
+    }
+    assert _fields(Arrive.Feedback) == {
+        "remaining_length": "double", "predicted_arrival_time": "builtin_interfaces/Time",
+        "predicted_lateness": "double", "replans": "uint32",
+    }
+    codes = {name: getattr(Arrive.Result, name) for name in ("NONE", "UNKNOWN", "INVALID_INPUT", "FRAME_MISMATCH",
+                                                             "INFEASIBLE_LENGTH", "NO_ODOMETRY", "DEADLINE_MISSED",
+                                                             "CANCELED", "PREEMPTED")}
+    assert codes == {"NONE": 0, "UNKNOWN": 1, "INVALID_INPUT": 2, "FRAME_MISMATCH": 3, "INFEASIBLE_LENGTH": 4,
+                     "NO_ODOMETRY": 6, "DEADLINE_MISSED": 7, "CANCELED": 8, "PREEMPTED": 9}
 
 
 def test_fleet_interfaces_have_the_documented_fields(ros_env):
@@ -291,3 +313,45 @@ def test_public_names_resolve_lazily() -> None:
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert done.returncode == 0, done.stderr
     assert int(done.stdout) >= 20
+
+
+def _relative_imports(path: Path) -> list[tuple[str, list[str]]]:
+    """(module imported, names) of every ``from ... import`` of a module of the package, resolved to dotted names
+    under ``ccc_planner`` (``from . import x`` gives ``ccc_planner.x``)."""
+    package = ".".join(path.relative_to(ROOT).with_suffix("").parts[:-1])
+    out = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom) and node.module != "__future__":
+            base = package.rsplit(".", node.level - 1)[0] if node.level else ""
+            module = ".".join(p for p in (base, node.module or "") if p)
+            names = [a.name for a in node.names]
+            out += [(f"{module}.{n}", []) for n in names if not node.module] or [(module, names)]
+    return out
+
+
+#: The modules of the vectorised code that dispatch one query to the float fast path on purpose.
+FAST_PATH_CALLERS = {"choice", "dubins", "reachability", "continuation", "replanning"}
+#: What the float fast path may import besides itself: the shared constants and the one objective definition.
+FAST_PATH_DEPENDENCIES = {"ccc_planner.families", "ccc_planner.geometry", "ccc_planner.tolerances",
+                          "ccc_planner.objectives"}
+
+
+def test_the_float_fast_path_is_fenced() -> None:
+    """``ccc_planner.fast`` imports none of its vectorised twins (only the shared constants, geometry and the
+    objective's one definition), and only the modules that dispatch a query to it import it."""
+    core = ROOT / "ccc_planner"
+    for path in sorted((core / "fast").glob("*.py")):
+        for module, _ in _relative_imports(path):
+            if module.startswith("ccc_planner"):
+                assert module.startswith("ccc_planner.fast") or module in FAST_PATH_DEPENDENCIES, (path.name, module)
+    importers = {path.stem for path in core.rglob("*.py") if "fast" not in path.relative_to(core).parts
+                 and any(module.startswith("ccc_planner.fast") for module, _ in _relative_imports(path))}
+    assert importers <= FAST_PATH_CALLERS, importers - FAST_PATH_CALLERS
+
+
+def test_no_private_name_is_imported_across_modules() -> None:
+    """Names shared between modules are public: no ``from .x import _name`` anywhere in the package."""
+    for path in sorted((ROOT / "ccc_planner").rglob("*.py")):
+        private = [(module, name) for module, names in _relative_imports(path) for name in names
+                   if name.startswith("_")]
+        assert not private, (path.relative_to(ROOT), private)

@@ -269,6 +269,34 @@ def trajectory_to_msg(traj: Trajectory, header: Header) -> CCCTrajectory:
     )
 
 
+def trajectory_from_msg(msg: CCCTrajectory, name: str) -> Trajectory | None:
+    """The core Trajectory a CCCTrajectory describes (its segments); ``None`` if it has none (no path).
+
+    Raises:
+        InvalidInputError: a non-finite number in a segment, or a segment whose length is negative.
+    """
+    if not msg.segments:
+        return None
+    segments = []
+    for i, seg in enumerate(msg.segments):
+        numbers = (seg.signed_radius, seg.center.x, seg.center.y, seg.start_x, seg.start_y, seg.start_heading,
+                   seg.end_x, seg.end_y, seg.end_heading, seg.angle, seg.length)
+        if not all(_finite(v) for v in numbers) or seg.length < 0.0:
+            raise InvalidInputError(f"{name}.segments[{i}]", seg, "needs finite numbers and a length >= 0")
+        straight = seg.signed_radius == 0.0
+        segments.append(Segment(
+            None if straight else float(seg.signed_radius), None if straight else (seg.center.x, seg.center.y),
+            Pose(seg.start_x, seg.start_y, seg.start_heading), Pose(seg.end_x, seg.end_y, seg.end_heading),
+            float(seg.angle), float(seg.length),
+        ))
+    return Trajectory(
+        word=msg.word or "".join(s.letter for s in segments), segments=tuple(segments), start=segments[0].start,
+        goal=segments[-1].end, length=float(sum(s.length for s in segments)),
+        desired_length=float(msg.desired_length), r_min=float(msg.r_min), r1=float(msg.r1), r2=float(msg.r2),
+        r3=float(msg.r3), k=float(msg.k), changeover_points=tuple((p.x, p.y) for p in msg.changeover_points),
+    )
+
+
 def cleared_trajectory_msg(header: Header, desired_length: float, r_min: float) -> CCCTrajectory:
     """The "no plan" trajectory published on failure: no segments, word "", length 0, radii NaN."""
     nan = math.nan

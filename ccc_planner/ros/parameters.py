@@ -9,17 +9,30 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, fields
 from typing import Any
 
 import yaml
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType, SetParametersResult
+from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from ccc_planner import OBJECTIVES
+from ccc_planner.arrival import ArrivalSettings
 from ccc_planner.errors import InvalidInputError
 from ccc_planner.ros import convert
+
+#: Objectives of the ``objective`` parameter: the core's, and the paper's continuous deformation.
+#: (``nearest`` needs a previous path, so only ``~/compute_path`` requests name it, with a ``reference``.)
+PARAMETER_OBJECTIVES = (*OBJECTIVES, "continuous")
+#: Objectives a ``~/compute_path`` request or an ``~/arrive`` goal may name.
+REQUEST_OBJECTIVES = (*PARAMETER_OBJECTIVES, "nearest")
+#: Values of the ``start_source`` parameter.
+START_SOURCES = ("topic", "odometry")
+
+#: The arrival controller's defaults (its settings are the one home of these tolerances).
+ARRIVAL_DEFAULTS = {f.name: f.default for f in fields(ArrivalSettings)}
 
 #: Parameters every rclpy node declares or reads itself (not unknown when found in a params file).
 RCLPY_PARAMETERS = frozenset({"use_sim_time", "start_type_description_service", "qos_overrides"})
@@ -36,6 +49,7 @@ class ParamSpec:
     constraints: str = ""
 
 
+DOUBLE = ParameterType.PARAMETER_DOUBLE
 PARAMETERS: dict[str, ParamSpec] = {
     "minimum_turning_radius": ParamSpec(
         1.0, ParameterType.PARAMETER_DOUBLE, "minimum turning radius r_min of the vehicle, metres (> 0)", (1e-6, 1e6)
@@ -53,7 +67,7 @@ PARAMETERS: dict[str, ParamSpec] = {
         "paper",
         ParameterType.PARAMETER_STRING,
         "which CCC path of the desired length to pick",
-        constraints="one of: " + ", ".join(OBJECTIVES),
+        constraints="one of: " + ", ".join(PARAMETER_OBJECTIVES),
     ),
     "clear_on_failure": ParamSpec(
         True, ParameterType.PARAMETER_BOOL, "on a failed topic-driven plan publish an empty Path and a lone DELETEALL"
@@ -63,6 +77,49 @@ PARAMETERS: dict[str, ParamSpec] = {
         ParameterType.PARAMETER_DOUBLE,
         "constant vehicle speed, m/s (> 0): length = speed x desired_arrival_time, Path pose stamps",
         (1e-6, 1e3),
+    ),
+    "autostart": ParamSpec(
+        True, ParameterType.PARAMETER_BOOL,
+        "configure and activate the lifecycle node at start-up (false: wait for lifecycle transitions); read once",
+    ),
+    "start_source": ParamSpec(
+        "topic", ParameterType.PARAMETER_STRING,
+        "where the start pose comes from: 'topic' (start_pose / initialpose) or 'odometry' (the latest odom pose)",
+        constraints="one of: " + ", ".join(START_SOURCES),
+    ),
+    "replan_period": ParamSpec(
+        ARRIVAL_DEFAULTS["replan_period"], DOUBLE,
+        "while following a deadline: at most one replan check per period, seconds of ROS time (> 0)", (1e-3, 1e3),
+    ),
+    "replan_distance": ParamSpec(
+        ARRIVAL_DEFAULTS["replan_distance"], DOUBLE,
+        "replan when the vehicle is farther than this from where the time-stamped plan says it should be, "
+        "metres (> 0)", (1e-6, 1e6),
+    ),
+    "replan_time_tolerance": ParamSpec(
+        ARRIVAL_DEFAULTS["replan_time_tolerance"], DOUBLE,
+        "replan when the vehicle is ahead of or behind the plan's schedule by more than this, seconds (> 0)",
+        (1e-6, 1e6),
+    ),
+    "goal_tolerance": ParamSpec(
+        ARRIVAL_DEFAULTS["goal_tolerance"], DOUBLE, "arrived: within this distance of the goal, metres (> 0)",
+        (1e-6, 1e6),
+    ),
+    "goal_heading_tolerance": ParamSpec(
+        ARRIVAL_DEFAULTS["goal_heading_tolerance"], DOUBLE,
+        "arrived: within this heading difference of the goal, radians (> 0)", (1e-6, 3.2),
+    ),
+    "arrival_grace_time": ParamSpec(
+        ARRIVAL_DEFAULTS["grace_time"], DOUBLE,
+        "give up (DEADLINE_MISSED) this long after the deadline without arriving, seconds (> 0)", (1e-3, 1e6),
+    ),
+    "feedback_rate": ParamSpec(
+        10.0, DOUBLE, "largest rate of the ~/arrive action's feedback, Hz (> 0)",
+        (1e-3, 1e3),
+    ),
+    "odometry_timeout": ParamSpec(
+        1.0, DOUBLE, "an ~/arrive goal waits this long for a first odometry before it "
+        "ends with NO_ODOMETRY, seconds (> 0, steady clock)", (1e-3, 1e3),
     ),
 }
 
@@ -95,8 +152,10 @@ def parameter_problem(name: str, type_: int, value: Any) -> str | None:
         lo, hi = spec.range_ or (0.0, math.inf)
         if not (math.isfinite(value) and value > 0.0 and lo <= value <= hi):
             return f"must be finite, > 0 and within [{lo:g}, {hi:g}]; got {value!r}"
-    if name == "objective" and value not in OBJECTIVES:
-        return f"must be one of {', '.join(OBJECTIVES)}; got {value!r}"
+    if name == "objective" and value not in PARAMETER_OBJECTIVES:
+        return f"must be one of {', '.join(PARAMETER_OBJECTIVES)}; got {value!r}"
+    if name == "start_source" and value not in START_SOURCES:
+        return f"must be one of {', '.join(START_SOURCES)}; got {value!r}"
     if name == "global_frame":
         try:
             convert.validate_global_frame(value)
@@ -136,6 +195,28 @@ def coerce_override(name: str, override: Parameter | None) -> Any:
     return _as_double(override).value
 
 
+def declare_parameters(node: Node, on_set: Callable[[list[Parameter]], SetParametersResult],
+                       after_set: Callable[[list[Parameter]], None]) -> None:
+    """Declare every parameter of ``PARAMETERS`` on ``node`` (start-up overrides applied, an integer for a
+    double converted) and register the validation (``on_set``) and change (``after_set``) callbacks.
+
+    Raises:
+        InvalidInputError: an initial value (e.g. from a params file) is invalid.
+    """
+    # rclpy gives no public view of the start-up overrides; an INTEGER one for a double becomes a double
+    overrides = getattr(node, "_parameter_overrides", {})
+    for name, spec in PARAMETERS.items():
+        value = coerce_override(name, overrides.get(name))
+        node.declare_parameter(name, value, descriptor(name, spec), ignore_override=True)
+        param = node.get_parameter(name)
+        problem = parameter_problem(name, param.type_.value, param.value)
+        if problem:
+            raise InvalidInputError(name, param.value, problem)
+    node.add_pre_set_parameters_callback(integers_as_doubles)
+    node.add_on_set_parameters_callback(on_set)
+    node.add_post_set_parameters_callback(after_set)
+
+
 @dataclass(frozen=True)
 class Config:
     """The node's planning configuration (always a validated, last-good set of parameter values)."""
@@ -146,6 +227,30 @@ class Config:
     objective: str
     clear_on_failure: bool
     speed: float
+    start_source: str = "topic"
+    replan_period: float = ARRIVAL_DEFAULTS["replan_period"]
+    replan_distance: float = ARRIVAL_DEFAULTS["replan_distance"]
+    replan_time_tolerance: float = ARRIVAL_DEFAULTS["replan_time_tolerance"]
+    goal_tolerance: float = ARRIVAL_DEFAULTS["goal_tolerance"]
+    goal_heading_tolerance: float = ARRIVAL_DEFAULTS["goal_heading_tolerance"]
+    arrival_grace_time: float = ARRIVAL_DEFAULTS["grace_time"]
+    feedback_rate: float = 10.0
+    odometry_timeout: float = 1.0
+
+
+def config_from_values(values: dict[str, Any]) -> Config:
+    """The :class:`Config` of parameter values by name (``PARAMETERS``' names; validated beforehand)."""
+    return Config(
+        r_min=float(values["minimum_turning_radius"]), path_resolution=float(values["path_resolution"]),
+        global_frame=str(values["global_frame"]), objective=str(values["objective"]),
+        clear_on_failure=bool(values["clear_on_failure"]), speed=float(values["speed"]),
+        start_source=str(values["start_source"]), replan_period=float(values["replan_period"]),
+        replan_distance=float(values["replan_distance"]),
+        replan_time_tolerance=float(values["replan_time_tolerance"]),
+        goal_tolerance=float(values["goal_tolerance"]), goal_heading_tolerance=float(values["goal_heading_tolerance"]),
+        arrival_grace_time=float(values["arrival_grace_time"]), feedback_rate=float(values["feedback_rate"]),
+        odometry_timeout=float(values["odometry_timeout"]),
+    )
 
 
 # --------------------------------------------------------------------------- params files

@@ -19,11 +19,11 @@ from nav_msgs.msg import Path
 from std_msgs.msg import Header
 from visualization_msgs.msg import MarkerArray
 
-from ccc_planner import OBJECTIVES, plan_with_reachability, reachable_lengths
+from ccc_planner import plan, plan_with_reachability, reachable_lengths
 from ccc_planner.errors import InvalidInputError, UnreachableLengthError
-from ccc_planner.geometry import Trajectory
+from ccc_planner.geometry import Pose, Trajectory
 from ccc_planner.ros import convert
-from ccc_planner.ros.parameters import Config
+from ccc_planner.ros.parameters import REQUEST_OBJECTIVES, Config
 from ccc_planner.sampling import arrival_times, sample_trajectory
 
 #: A Path holds at most this many poses; longer paths are sampled more coarsely (and the
@@ -95,14 +95,28 @@ def desired_length_of(target: Target, speed: float, start_stamp: TimeMsg | None 
     return speed * seconds
 
 
-def plan_request(start: PoseStamped, goal: PoseStamped, target: Target, cfg: Config, objective: str) -> PlanResult:
+def plan_poses(start: Pose, goal: Pose, length: float, r_min: float, objective: str,
+               reference: Trajectory | None = None) -> tuple[Trajectory, tuple[tuple[float, float], ...]]:
+    """The core's plan of ``length`` m and the reachable lengths (m), for every objective of
+    ``REQUEST_OBJECTIVES`` (``nearest`` keeps ``reference``'s family; the core refuses a missing one)."""
+    if objective not in REQUEST_OBJECTIVES:
+        raise InvalidInputError("objective", objective, f"must be one of {', '.join(REQUEST_OBJECTIVES)}")
+    if objective in ("continuous", "nearest"):
+        traj = plan(start, goal, length, r_min=r_min, objective=objective, reference=reference)
+        return traj, tuple(reachable_lengths(start, goal, r_min=r_min).intervals)
+    traj, reach = plan_with_reachability(start, goal, length, r_min=r_min, objective=objective)
+    return traj, tuple(reach.intervals)
+
+
+def plan_request(start: PoseStamped, goal: PoseStamped, target: Target, cfg: Config, objective: str,
+                 reference: Trajectory | None = None) -> PlanResult:
     """Validate the inputs and plan; raises InvalidInputError / FrameMismatchError / UnreachableLengthError."""
-    if objective not in OBJECTIVES:
-        raise InvalidInputError("objective", objective, f"must be one of {', '.join(OBJECTIVES)}")
+    if objective not in REQUEST_OBJECTIVES:
+        raise InvalidInputError("objective", objective, f"must be one of {', '.join(REQUEST_OBJECTIVES)}")
     start_pose, goal_pose, frame = convert.poses_from_stamped(start, goal, cfg.global_frame)
     length = desired_length_of(target, cfg.speed, start.header.stamp)
     try:
-        traj, reach = plan_with_reachability(start_pose, goal_pose, length, r_min=cfg.r_min, objective=objective)
+        traj, reach = plan_poses(start_pose, goal_pose, length, cfg.r_min, objective, reference)
     except UnreachableLengthError as exc:
         if target.kind == "time":
             raise UnreachableLengthError(
@@ -115,7 +129,7 @@ def plan_request(start: PoseStamped, goal: PoseStamped, target: Target, cfg: Con
                 "desired_arrival_time", target.value, f"{exc.reason} (length = speed {cfg.speed:g} m/s x time)"
             ) from None
         raise
-    return PlanResult(traj, frame, tuple(reach.intervals), target, start.header.stamp)
+    return PlanResult(traj, frame, reach, target, start.header.stamp)
 
 
 def path_message(
@@ -158,12 +172,22 @@ def plan_outputs(result: PlanResult, stamp: TimeMsg, cfg: Config, serialized: bo
     )
 
 
+def scheduled_outputs(traj: Trajectory, frame: str, start_ns: int, stamp: TimeMsg, cfg: Config,
+                      serialized: bool) -> PlanOutputs:
+    """The output messages of a path the vehicle starts at ``start_ns`` (ns of ROS time): each Path pose
+    stamped with the time it is due, ``start_ns`` + s / ``speed``; the header stamped ``stamp``."""
+    seconds = max(float(traj.length), 0.0) / cfg.speed
+    result = PlanResult(traj, frame, (), Target("time", seconds), time_msg(start_ns))
+    return plan_outputs(result, stamp, cfg, serialized)
+
+
 def fill_compute_path(
     request: ComputePath.Request, response: ComputePath.Response, cfg: Config, stamp: TimeMsg
 ) -> None:
     """Answer a ``~/compute_path`` request (outputs stamped ``stamp``); raises the PLANNING_ERRORS."""
     target = Target("length", request.desired_length)
-    result = plan_request(request.start, request.goal, target, cfg, request.objective or cfg.objective)
+    reference = convert.trajectory_from_msg(request.reference, "reference")
+    result = plan_request(request.start, request.goal, target, cfg, request.objective or cfg.objective, reference)
     header = Header(frame_id=result.frame, stamp=stamp)
     response.path, _, _ = path_message(result, header, cfg)
     response.trajectory = convert.trajectory_to_msg(result.trajectory, header)

@@ -1,0 +1,317 @@
+"""The ``~/arrive`` action (ccc_planner_msgs/action/Arrive): drive to a goal pose, arriving at a deadline.
+
+A goal is accepted while the node is active (rejected while inactive, as Nav2's servers do). Then:
+
+* the deadline is ``deadline`` (absolute, node clock) or, if that is zero, now + ``time_to_arrive``;
+  a bad goal (NaN pose, frame mismatch, unknown objective, no deadline) ends at once with its error code
+  and a message naming the value, without disturbing the goal under way;
+* the node needs odometry (``odom``): without any within ``odometry_timeout`` s the goal ends with NO_ODOMETRY;
+* an :class:`~ccc_planner.ros.following.ArrivalFollower` plans from the latest odometry and replans on each
+  later one; feedback (remaining length, predicted arrival and lateness, replans) at most ``feedback_rate`` Hz;
+* it ends SUCCEEDED (error_code NONE) when the vehicle arrived, ABORTED with DEADLINE_MISSED when the
+  deadline plus ``arrival_grace_time`` passed first (also when odometry stopped coming), ABORTED with
+  PREEMPTED when a new goal (or an ``arrival_deadline`` in odometry mode) replaced it, CANCELED (error_code
+  CANCELED, an empty Path published) on a cancel request, ABORTED with UNKNOWN when the node is deactivated.
+
+While a goal is followed its status is EXECUTING and no callback waits for it: rclpy's executors would
+busy-poll a coroutine awaiting the outcome, so :class:`DeferredActionServer` runs the execute step only
+when the outcome is known.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+from ccc_planner_msgs.action import Arrive
+from geometry_msgs.msg import PoseStamped
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.action.server import ServerGoalHandle
+from rclpy.clock import Clock, ClockType
+
+from ccc_planner.arrival import ArrivalStatus, Outcome
+from ccc_planner.errors import InvalidInputError
+from ccc_planner.geometry import wrap_to_pi
+from ccc_planner.ros import convert
+from ccc_planner.ros.following import ArrivalFollower
+from ccc_planner.ros.planning import PLANNING_ERRORS, stamp_ns, time_msg
+
+if TYPE_CHECKING:
+    from ccc_planner.ros.node import CCCPlannerNode
+
+ACTION_NAME = "~/arrive"
+#: Period (s, node clock) of the check for a goal whose odometry stopped after the deadline plus grace time.
+WATCHDOG_PERIOD = 1.0
+Result = Arrive.Result
+
+
+class DeferredActionServer(ActionServer):
+    """An ActionServer whose ``goal_handle.execute()`` (no callback) only marks the goal EXECUTING; the execute
+    step runs when :meth:`conclude` is called with the goal's terminal state and result."""
+
+    def notify_execute(self, goal_handle: ServerGoalHandle, execute_callback: Callable | None) -> None:
+        if execute_callback is not None:
+            super().notify_execute(goal_handle, execute_callback)
+
+    def conclude(self, goal_handle: ServerGoalHandle, succeeded: bool, result: Any) -> None:
+        """End the goal (in the executor's next turn): SUCCEEDED if ``succeeded``, else CANCELED if a cancel was
+        requested and the result says CANCELED, else ABORTED; the client gets ``result``."""
+
+        def finish(handle: ServerGoalHandle) -> Any:
+            if succeeded:
+                handle.succeed()
+            elif handle.is_cancel_requested and result.error_code == Result.CANCELED:
+                handle.canceled()
+            else:
+                handle.abort()
+            return result
+
+        super().notify_execute(goal_handle, finish)
+
+
+@dataclass
+class Mission:
+    """One accepted goal: its handle, deadline (ns) and objective, and the follower once odometry came."""
+
+    handle: ServerGoalHandle
+    goal: PoseStamped
+    deadline_ns: int
+    objective: str
+    follower: ArrivalFollower | None = None  # set once it planned from a first odometry
+    waiting: ArrivalFollower | None = None  # before that: the follower waiting for odometry
+    last_feedback: float = -math.inf  # steady-clock seconds
+    wait_timer: Any = None
+    ended: bool = False
+
+
+def result_of(code: int, message: str, deadline_ns: int, status: ArrivalStatus | None) -> Any:
+    """The action result: the error code and message, and what the last controller status says."""
+    result = Result(error_code=code, error_msg=message, arrival_error=math.nan, position_error=math.nan,
+                    heading_error=math.nan)
+    if status is not None:
+        result.position_error = float(status.position_error)
+        result.heading_error = float(status.heading_error)
+        result.replans = int(status.replans)
+        if status.outcome is Outcome.ARRIVED and status.arrival_ns is not None:
+            result.arrival_time = time_msg(status.arrival_ns)
+            result.arrival_error = (status.arrival_ns - deadline_ns) / 1e9
+    return result
+
+
+class ArriveAction:
+    """The node's ``~/arrive`` action server (created on configure, destroyed on cleanup)."""
+
+    def __init__(self, node: CCCPlannerNode) -> None:
+        self._node = node
+        self.server: DeferredActionServer | None = None
+        self.mission: Mission | None = None
+        self._watchdog = None
+
+    def create(self) -> None:
+        node = self._node
+        self.server = DeferredActionServer(
+            node, Arrive, ACTION_NAME, execute_callback=self._never_called,
+            goal_callback=node.guard.guarded(self._on_goal_request),  # (an error: None, a rejection)
+            handle_accepted_callback=node.guard.guarded(self._on_accepted),
+            cancel_callback=node.guard.guarded(self._on_cancel),
+        )
+        self._watchdog = node.create_timer(WATCHDOG_PERIOD, node.guard.guarded(self._check_stalled))
+
+    def destroy(self) -> None:
+        self.deactivate()
+        if self._watchdog is not None:
+            self._node.destroy_timer(self._watchdog)
+            self._watchdog = None
+        if self.server is not None:
+            self.server.destroy()
+            self.server = None
+
+    def deactivate(self) -> None:
+        """End the goal under way (ABORTED, UNKNOWN): an inactive node follows nothing."""
+        if self.mission is not None:
+            self._end(self.mission, Result.UNKNOWN, "the node was deactivated")
+
+    @staticmethod
+    def _never_called(goal_handle: ServerGoalHandle) -> Any:
+        raise RuntimeError("DeferredActionServer runs only the conclude() step")
+
+    def _on_goal_request(self, goal: Any) -> GoalResponse:
+        if not self._node.active:
+            self._node.get_logger().warning("~/arrive: goal rejected: the node is inactive")
+            return GoalResponse.REJECT
+        return GoalResponse.ACCEPT
+
+    def _on_cancel(self, handle: ServerGoalHandle) -> CancelResponse:
+        mission = self.mission
+        if mission is not None and mission.handle == handle:
+            stamp = self._node.now_ns()
+            if mission.follower is not None:
+                mission.follower.clear(stamp)
+            self._end(mission, Result.CANCELED, "canceled: replanning stopped and the Path cleared")
+        return CancelResponse.ACCEPT
+
+    # ----------------------------------------------------------------- goals
+
+    def _on_accepted(self, handle: ServerGoalHandle) -> None:
+        handle.execute()  # EXECUTING; the execute step runs when the goal ends (DeferredActionServer)
+        request = handle.request
+        try:
+            mission = Mission(handle, request.goal, self._deadline_ns(request), request.objective
+                              or self._node.config.objective)
+            follower = ArrivalFollower(self._node, mission.goal, mission.deadline_ns, mission.objective, "~/arrive")
+            odom = self._node.latest_odometry
+            if odom is not None:  # a goal in another frame than the odometry's preempts nothing either
+                follower.vehicle_pose(odom)
+        except PLANNING_ERRORS as exc:
+            self._node.get_logger().warning(f"~/arrive: goal refused: {convert.error_text(exc)}")
+            self._conclude(handle, convert.error_code(exc), convert.error_text(exc), 0, None)
+            return
+        if self.mission is not None:
+            self._end(self.mission, Result.PREEMPTED, "preempted by a new goal")
+        self._node.claim_following(self.preempt)
+        self.mission = mission
+        follower.on_status = self._on_status
+        if odom is not None:
+            self._start(mission, follower, odom)
+            return
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        mission.wait_timer = self._node.create_timer(self._node.config.odometry_timeout,
+                                                     self._node.guard.guarded(lambda: self._no_odometry(mission)),
+                                                     clock=steady)
+        mission.waiting = follower
+
+    def _deadline_ns(self, request: Any) -> int:
+        if stamp_ns(request.deadline) != 0:
+            return stamp_ns(request.deadline)
+        duration_ns = int(request.time_to_arrive.sec) * 1_000_000_000 + int(request.time_to_arrive.nanosec)
+        if duration_ns <= 0:
+            raise InvalidInputError("time_to_arrive", duration_ns / 1e9,
+                                    "must be > 0 s when the deadline is zero (give a deadline or a duration)")
+        now = self._node.now_ns()
+        if now == 0:
+            raise InvalidInputError("time_to_arrive", duration_ns / 1e9,
+                                    "needs a running clock (it reads 0: no /clock yet); give an absolute deadline")
+        return now + duration_ns
+
+    def _start(self, mission: Mission, follower: ArrivalFollower, odom: PoseStamped) -> None:
+        try:
+            follower.start(odom)
+        except PLANNING_ERRORS as exc:
+            self._end(mission, convert.error_code(exc), convert.error_text(exc))
+            return
+        mission.follower, mission.waiting = follower, None
+        if mission.wait_timer is not None:
+            self._node.destroy_timer(mission.wait_timer)
+            mission.wait_timer = None
+        self._feedback(mission, follower, None)
+
+    def _no_odometry(self, mission: Mission) -> None:
+        if self.mission is mission and mission.follower is None:
+            timeout = self._node.config.odometry_timeout
+            self._end(mission, Result.NO_ODOMETRY, f"no odometry on {self._node.odometry_topic} within {timeout:g} s")
+
+    def on_odometry(self, odom: PoseStamped) -> None:
+        """Start the goal waiting for odometry, or update the one under way (feedback, outcome)."""
+        mission = self.mission
+        if mission is None:
+            return
+        if mission.follower is None:
+            if mission.waiting is not None:
+                self._start(mission, mission.waiting, odom)
+            return
+        try:
+            mission.follower.update(odom)
+        except PLANNING_ERRORS as exc:
+            self._end(mission, convert.error_code(exc), convert.error_text(exc))
+
+    def _on_status(self, status: ArrivalStatus) -> None:
+        mission = self.mission
+        if mission is None or mission.follower is None:
+            return
+        if status.outcome is Outcome.ARRIVED:
+            self._end(mission, Result.NONE, mission.follower.outcome_text(status), succeeded=True)
+        elif status.outcome is Outcome.TIMED_OUT:
+            self._end(mission, Result.DEADLINE_MISSED, mission.follower.outcome_text(status))
+        else:
+            self._feedback(mission, mission.follower, status)
+
+    def _feedback(self, mission: Mission, follower: ArrivalFollower, status: ArrivalStatus | None) -> None:
+        now = time.monotonic()
+        if now - mission.last_feedback < 1.0 / self._node.config.feedback_rate:
+            return
+        mission.last_feedback = now
+        feedback = Arrive.Feedback()
+        plan = follower.controller.plan
+        if status is not None:
+            feedback.remaining_length = float(status.remaining_length)
+            feedback.predicted_arrival_time = time_msg(status.predicted_arrival_ns)
+            feedback.predicted_lateness = float(status.predicted_lateness)
+            feedback.replans = int(status.replans)
+        elif plan is not None:
+            feedback.remaining_length = float(plan.path.length)
+            feedback.predicted_arrival_time = time_msg(plan.predicted_arrival_ns)
+            feedback.predicted_lateness = float(plan.lateness)
+        mission.handle.publish_feedback(feedback)
+
+    def _check_stalled(self) -> None:
+        """End a goal whose odometry stopped: DEADLINE_MISSED once the deadline plus grace time passed."""
+        mission = self.mission
+        grace_ns = round(self._node.config.arrival_grace_time * 1e9)
+        now = self._node.get_clock().now().nanoseconds
+        if mission is not None and mission.follower is not None and now > mission.deadline_ns + grace_ns:
+            self._end(mission, Result.DEADLINE_MISSED, "no odometry reached the goal by the deadline plus "
+                                                       "the grace time (odometry stopped?)")
+
+    def preempt(self) -> None:
+        """Another follower took over (an ``arrival_deadline`` in odometry mode): end the goal PREEMPTED."""
+        if self.mission is not None:
+            self._end(self.mission, Result.PREEMPTED, "preempted by an arrival_deadline")
+
+    # ----------------------------------------------------------------- results
+
+    def _end(self, mission: Mission, code: int, message: str, succeeded: bool = False) -> None:
+        if mission.ended:
+            return
+        mission.ended = True
+        if mission.wait_timer is not None:
+            self._node.destroy_timer(mission.wait_timer)
+            mission.wait_timer = None
+        if self.mission is mission:
+            self.mission = None
+            self._node.release_following(self.preempt)
+        status = mission.follower.last_status if mission.follower is not None else None
+        if status is None and mission.follower is not None:
+            status = self._status_now(mission)
+        if code in (Result.NONE, Result.CANCELED):  # (rclpy: one severity per logging call site)
+            self._node.get_logger().info(f"~/arrive: {message}")
+        else:
+            self._node.get_logger().warning(f"~/arrive: {message}")
+        self._conclude(mission.handle, code, message, mission.deadline_ns, status, succeeded)
+
+    def _status_now(self, mission: Mission) -> ArrivalStatus | None:
+        """A status of the last odometry when the controller has given none yet (errors against the goal)."""
+        odom = self._node.latest_odometry
+        if odom is None or mission.follower is None:
+            return None
+        try:
+            pose = mission.follower.vehicle_pose(odom)
+        except PLANNING_ERRORS:
+            return None
+        goal = mission.follower.goal
+        plan = mission.follower.controller.plan
+        return ArrivalStatus(plan=None, remaining_length=math.nan, replans=mission.follower.controller.replans,
+                             predicted_arrival_ns=plan.predicted_arrival_ns if plan else 0,
+                             predicted_lateness=plan.lateness if plan else math.nan, outcome=None, arrival_ns=None,
+                             position_error=math.dist(pose[:2], goal[:2]),
+                             heading_error=abs(wrap_to_pi(pose[2] - goal[2])))
+
+    def _conclude(self, handle: ServerGoalHandle, code: int, message: str, deadline_ns: int,
+                  status: ArrivalStatus | None, succeeded: bool = False) -> None:
+        if self.server is not None:
+            self.server.conclude(handle, succeeded, result_of(code, message, deadline_ns, status))
+
+
+__all__ = ["ACTION_NAME", "ArriveAction", "DeferredActionServer"]
