@@ -22,7 +22,7 @@ from visualization_msgs.msg import Marker  # noqa: E402
 
 from ccc_planner.errors import InvalidInputError, UnreachableLengthError  # noqa: E402
 from ccc_planner.geometry import Pose, Trajectory, arc_segment, straight_segment  # noqa: E402
-from ccc_planner.ros import convert  # noqa: E402
+from ccc_planner.ros import convert, fast_path  # noqa: E402
 
 pytestmark = pytest.mark.ros
 
@@ -192,27 +192,28 @@ _FRAME_CHARS = "abcdefghijklmnopqrstuvwxyz0123456789_/"
     per_pose=st.booleans(),
     seed=st.integers(0, 2**32 - 1),
 )
-def test_path_cdr_is_the_message_the_middleware_reads(n: int, frame: str, per_pose: bool, seed: int) -> None:
-    """path_cdr's bytes deserialize (rclpy, this rmw) to exactly the Path path_from_samples builds."""
+def test_fast_path_from_samples_parity(n: int, frame: str, per_pose: bool, seed: int) -> None:
+    """The parity test of the twins: fast_path.path_from_samples's bytes deserialize (rclpy, this rmw) to exactly
+    the Path convert.path_from_samples builds."""
     rng = np.random.default_rng(seed)
     samples = SimpleNamespace(x=rng.uniform(-1e4, 1e4, n), y=rng.uniform(-1e4, 1e4, n), theta=rng.uniform(-7, 7, n))
     header = Header(frame_id=frame, stamp=TimeMsg(sec=int(rng.integers(0, 2**31)), nanosec=int(rng.integers(0, 10**9))))
     stamps_ns = np.sort(rng.integers(0, 2**31 * 10**9, n)) if per_pose else None
     stamps = None if stamps_ns is None else [TimeMsg(sec=int(t // 10**9), nanosec=int(t % 10**9)) for t in stamps_ns]
-    wire = convert.path_cdr(samples, header, stamps_ns)
+    wire = fast_path.path_from_samples(samples, header, stamps_ns)
     assert deserialize_message(wire, Path) == convert.path_from_samples(samples, header, stamps)
 
 
-def test_path_cdr_self_check_holds_here_and_catches_a_wrong_encoding(monkeypatch: pytest.MonkeyPatch) -> None:
-    assert convert.path_cdr_is_exact()
-    monkeypatch.setattr(convert, "CDR_LITTLE_ENDIAN", b"\x00\x00\x00\x00")  # claims big endian
-    assert not convert.path_cdr_is_exact()
+def test_start_up_check_holds_here_and_catches_a_wrong_encoding(monkeypatch: pytest.MonkeyPatch) -> None:
+    assert fast_path.matches_middleware()
+    monkeypatch.setattr(fast_path, "CDR_LITTLE_ENDIAN", b"\x00\x00\x00\x00")  # claims big endian
+    assert not fast_path.matches_middleware()
 
 
-def test_path_cdr_refuses_stamps_beyond_builtin_time() -> None:
+def test_fast_path_refuses_stamps_beyond_builtin_time() -> None:
     samples = SimpleNamespace(x=np.zeros(2), y=np.zeros(2), theta=np.zeros(2))
     with pytest.raises(InvalidInputError, match="pose stamps"):
-        convert.path_cdr(samples, Header(frame_id="map"), np.array([0, 2**31 * 10**9]))
+        fast_path.path_from_samples(samples, Header(frame_id="map"), np.array([0, 2**31 * 10**9]))
 
 
 # --------------------------------------------------------------------------- interfaces and params files

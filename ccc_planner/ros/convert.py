@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import functools
 import math
-import struct
 from collections.abc import Iterable, Sequence
 from typing import TYPE_CHECKING
 
@@ -333,82 +332,6 @@ def path_from_samples(samples: Samples, header: Header, pose_stamps: Sequence[Ti
         orientation.z, orientation.w = qz[i], qw[i]
         poses.append(stamped)
     return Path(header=header, poses=poses)
-
-
-#: Encapsulation header of little-endian classic CDR (XCDR1): what rmw_fastrtps and rmw_cyclonedds send.
-CDR_LITTLE_ENDIAN = b"\x00\x01\x00\x00"
-
-
-def path_cdr(samples: Samples, header: Header, pose_stamps_ns: np.ndarray | None = None) -> bytes:
-    """The nav_msgs/Path of :func:`path_from_samples`, serialized (CDR, little endian) in one go.
-
-    Building hundreds of PoseStamped messages in Python and converting them for the middleware is slow;
-    this writes the same bytes with numpy, for ``Publisher.publish(bytes)``.
-    :func:`path_cdr_is_exact` checks it against the middleware's own deserializer.
-
-    Args:
-        samples: arrays ``.x``, ``.y`` (metres) and ``.theta`` (radians).
-        header: frame and stamp of the path; every pose shares it unless ``pose_stamps_ns`` is given.
-        pose_stamps_ns: optional per-pose stamps, integer nanoseconds.
-    """
-    frame = header.frame_id.encode() + b"\0"
-    theta = np.asarray(samples.theta, dtype=float)
-    n = theta.size
-    if pose_stamps_ns is None:
-        sec, nanosec = np.full(n, header.stamp.sec), np.full(n, header.stamp.nanosec)
-    else:
-        stamps = np.asarray(pose_stamps_ns, dtype=np.int64)
-        sec, nanosec = stamps // 1_000_000_000, stamps % 1_000_000_000
-        if n and not (sec.min() >= -(2**31) and sec.max() < 2**31):
-            raise InvalidInputError("pose stamps", f"{sec.min()}..{sec.max()} s", "must fit a builtin_interfaces/Time")
-    head = struct.pack("<iII", header.stamp.sec, header.stamp.nanosec, len(frame)) + frame
-    head += b"\0" * (-len(head) % 4) + struct.pack("<I", n)
-    # a PoseStamped: stamp, frame id, padding to 8 bytes (offsets count from after the encapsulation), 7 float64
-    # the first record starts after the head; every later one at a multiple of 8 (after 7 float64)
-    first = np.zeros(min(n, 1), dtype=_pose_record_dtype(len(frame), -(len(head) + 12 + len(frame)) % 8))
-    rest = np.zeros(max(n - 1, 0), dtype=_pose_record_dtype(len(frame), -(12 + len(frame)) % 8))
-    parts = [CDR_LITTLE_ENDIAN, head]
-    for chunk, lo in ((first, 0), (rest, 1)):
-        hi = lo + chunk.size
-        chunk["sec"], chunk["nanosec"] = sec[lo:hi], nanosec[lo:hi]
-        chunk["frame_len"], chunk["frame"] = len(frame), frame
-        chunk["position"][:, 0], chunk["position"][:, 1] = samples.x[lo:hi], samples.y[lo:hi]
-        chunk["orientation"][:, 2], chunk["orientation"][:, 3] = np.sin(0.5 * theta[lo:hi]), np.cos(0.5 * theta[lo:hi])
-        parts.append(chunk.tobytes())
-    return b"".join(parts)
-
-
-def _pose_record_dtype(frame_bytes: int, pad: int) -> np.dtype:
-    fields = [("sec", "<i4"), ("nanosec", "<u4"), ("frame_len", "<u4"), ("frame", f"S{frame_bytes}")]
-    fields += [("pad", f"V{pad}")] if pad else []
-    return np.dtype(fields + [("position", "<f8", (3,)), ("orientation", "<f8", (4,))])
-
-
-def path_cdr_is_exact() -> bool:
-    """Whether :func:`path_cdr` gives exactly the messages :func:`path_from_samples` builds, as the
-    middleware deserializes them (frames of every padding, shared and per-pose stamps)."""
-    from types import SimpleNamespace
-
-    from rclpy.serialization import deserialize_message
-
-    samples = SimpleNamespace(x=np.array([0.0, 1.5, -2.25, 3.0]), y=np.array([0.5, -1.0, 2.0, 1e-9]),
-                              theta=np.array([0.0, 1.0, -3.0, 3.14159]))
-    stamps_ns = np.array([5_000_000_001, 5_999_999_999, 6_000_000_000, 7_123_456_789])
-    try:
-        for frame in ("m", "ma", "map", "odom", "base_link_x", "a/b/c/d/e/f"):
-            header = Header(frame_id=frame, stamp=TimeMsg(sec=5, nanosec=7))
-            for per_pose in (None, stamps_ns):
-                stamps = None if per_pose is None else [TimeMsg(sec=int(t // 10**9), nanosec=int(t % 10**9))
-                                                        for t in per_pose]
-                for count in (0, 1, 2, 4):
-                    part = SimpleNamespace(x=samples.x[:count], y=samples.y[:count], theta=samples.theta[:count])
-                    wire = path_cdr(part, header, None if per_pose is None else per_pose[:count])
-                    built = path_from_samples(part, header, None if stamps is None else stamps[:count])
-                    if deserialize_message(wire, Path) != built:
-                        return False
-    except Exception:  # noqa: BLE001 - any failure means: build messages instead
-        return False
-    return True
 
 
 def delete_all_marker(header: Header) -> Marker:

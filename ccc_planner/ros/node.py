@@ -44,7 +44,7 @@ from rclpy.parameter import Parameter
 from std_msgs.msg import Float64
 
 from ccc_planner.errors import InvalidInputError
-from ccc_planner.ros import convert
+from ccc_planner.ros import convert, fast_path
 from ccc_planner.ros.arrive_action import ArriveAction
 from ccc_planner.ros.diagnostics import DIAGNOSTIC_NAME
 from ccc_planner.ros.following import ODOMETRY_QOS, odometry_pose
@@ -108,7 +108,7 @@ class CCCPlannerNode(LifecycleNode):
         self._following: Callable[[], None] | None = None
         self._entities: list[tuple[Callable[[Any], Any], Any]] = []
         # the topic's Path is written as CDR bytes when that encoding round-trips exactly through this middleware
-        self.path_as_cdr = convert.path_cdr_is_exact()
+        self.path_as_cdr = fast_path.matches_middleware()
         self._name_checks = 0
         self._name_timer = self.create_timer(NAME_CHECK_PERIOD, self.guard.guarded(self._check_duplicate_name),
                                              clock=Clock(clock_type=ClockType.STEADY_TIME))

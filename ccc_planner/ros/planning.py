@@ -22,7 +22,7 @@ from visualization_msgs.msg import MarkerArray
 from ccc_planner import plan, plan_with_reachability, reachable_lengths
 from ccc_planner.errors import InvalidInputError, UnreachableLengthError
 from ccc_planner.geometry import Pose, Trajectory
-from ccc_planner.ros import convert
+from ccc_planner.ros import convert, fast_path
 from ccc_planner.ros.parameters import REQUEST_OBJECTIVES, Config
 from ccc_planner.sampling import arrival_times, sample_trajectory
 
@@ -58,7 +58,7 @@ class PlanResult:
 class PlanOutputs:
     """The messages published for one plan; ``coarsened_step`` (m) is set if MAX_PATH_POSES forced a coarser Path."""
 
-    path: Path | bytes  # bytes: the serialized Path (see convert.path_cdr)
+    path: Path | bytes  # bytes: the serialized Path (see fast_path.path_from_samples)
     pose_count: int
     markers: MarkerArray
     trajectory: CCCTrajectory
@@ -154,7 +154,7 @@ def path_message(
             )
     if serialized:
         stamps = None if stamps_ns is None else np.array(stamps_ns, dtype=np.int64)
-        return convert.path_cdr(samples, header, stamps), len(samples.s), coarsened
+        return fast_path.path_from_samples(samples, header, stamps), len(samples.s), coarsened
     pose_stamps = None if stamps_ns is None else [time_msg(ns) for ns in stamps_ns]
     return convert.path_from_samples(samples, header, pose_stamps), len(samples.s), coarsened
 
