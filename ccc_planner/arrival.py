@@ -38,7 +38,9 @@ plan's speed covers between two odometries: a standing vehicle's odometry noise 
 interpolated from the odometry before at the plan's speed (never later than the closest odometry's stamp;
 the last few millimetres, less than that fraction of a period's way, count as arrived); its position and
 heading errors are those of the nearer of the last two odometries.
-It has timed out when ``now > deadline + grace_time`` without arriving.
+It has timed out when ``now`` is more than ``grace_time`` past the later of the deadline and the arrival the
+plan in force at the deadline predicted (:attr:`ArrivalController.give_up_ns`): a vehicle late on a plan that
+could not meet the deadline still gets there and reports its lateness; one that stopped is given up.
 """
 
 from __future__ import annotations
@@ -100,8 +102,8 @@ class ArrivalSettings:
             0.05 s at 1 m/s, too short for a replan to change the arrival.
         goal_heading_tolerance: rad (> 0): arrived with a heading within this of the goal's. 0.05 rad
             (3 degrees).
-        grace_time: s (>= 0) after the deadline without arriving: the outcome is TIMED_OUT. 5 s (the late
-            plan of an unreachable deadline may still be under way; a vehicle that stopped is given up).
+        grace_time: s (>= 0) after the later of the deadline and the arrival predicted then, without arriving:
+            the outcome is TIMED_OUT. 5 s (a vehicle that stopped is given up).
         adapt_speed: learn the vehicle's speed ratio (see the module docstring) and plan for the speed it
             drives. True: a vehicle 3 % slower than its stamps is otherwise late by 3 % of the time it spends
             on the last pieces of its path, which are the shortest path to the goal and cannot absorb a delay
@@ -304,6 +306,7 @@ class ArrivalController:
         self._objective = objective
         self._period_ns = round(settings.replan_period * NS_PER_S)
         self._grace_ns = round(settings.grace_time * NS_PER_S)
+        self._give_up_ns: int | None = None  # fixed when the deadline passes (see give_up_ns)
         self._plan: ArrivalPlan | None = None
         self._curve: Curve | None = None
         self._replans = 0
@@ -332,6 +335,16 @@ class ArrivalController:
     def deadline_ns(self) -> int:
         """The deadline, ns of ROS time."""
         return self._deadline_ns
+
+    @property
+    def give_up_ns(self) -> int:
+        """When the outcome becomes TIMED_OUT without an arrival (ns of ROS time): ``grace_time`` after the later
+        of the deadline and the arrival predicted by the plan in force at the deadline (fixed then; before it,
+        by the current plan)."""
+        if self._give_up_ns is not None:
+            return self._give_up_ns
+        predicted = self._plan.predicted_arrival_ns if self._plan is not None else self._deadline_ns
+        return max(self._deadline_ns, predicted) + self._grace_ns
 
     @property
     def goal(self) -> Pose:
@@ -475,7 +488,9 @@ class ArrivalController:
         arrived = self._arrival(here)
         if arrived is not None:
             return arrived
-        if now_ns - self._deadline_ns > self._grace_ns:
+        if self._give_up_ns is None and now_ns >= self._deadline_ns:
+            self._give_up_ns = self.give_up_ns
+        if self._give_up_ns is not None and now_ns > self._give_up_ns:
             self._final = self._status(None, here.remaining_length, here, Outcome.TIMED_OUT, slip, deviation)
             return self._final
         new = None

@@ -304,16 +304,41 @@ def test_round_off_and_noise_are_no_progress(creep):
 def test_timed_out_after_deadline_and_grace():
     c = controller(goal=GAP_GOAL, deadline_s=3.0, grace_time=1.0)
     check_plan(c, c.start(START, T0), START)
-    for i in range(1, 250):
+    for i in range(1, 500):
         s = c.update(START, T0 + i * ODOM_NS)  # it never moves
         if s.plan is not None:
             check_plan(c, s.plan, START)
         if s.outcome is not None:
             break
     assert s.outcome is Outcome.TIMED_OUT and s.arrival_ns is None and s.plan is None
-    assert T0 + i * ODOM_NS > c.deadline_ns + NS_PER_S >= T0 + (i - 1) * ODOM_NS
+    # given up 1 s (the grace time) after the arrival the plan in force at the deadline predicted
+    assert c.give_up_ns > c.deadline_ns + NS_PER_S
+    assert T0 + i * ODOM_NS > c.give_up_ns >= T0 + (i - 1) * ODOM_NS
     assert s.position_error == pytest.approx(3.0)
     assert c.update((2.0, 0.0, 0.0), T0 + (i + 1) * ODOM_NS) is s
+
+
+def test_a_vehicle_late_on_an_unreachable_deadline_still_arrives_after_deadline_plus_grace():
+    """A deadline 2 s away for a goal the shortest path reaches in about 9 s: the plan is late by about 7 s, more
+    than the grace time (1 s); the vehicle is followed to the goal and its lateness reported, not given up at
+    deadline + grace."""
+    c = controller(goal=(6.0, 4.0, math.pi), deadline_s=2.0, grace_time=1.0)
+    vehicle = Follower(initial_pose=START, speed=1.0)
+    first = c.start(START, T0)
+    check_plan(c, first, START)
+    assert first.lateness > 5.0 and c.give_up_ns == first.predicted_arrival_ns + NS_PER_S
+    publish(vehicle, first, T0)
+    t_ns = T0
+    while t_ns < ns(30.0):
+        t_ns += ODOM_NS
+        status = c.update(vehicle.state_at(t_ns).pose, t_ns)
+        if status.plan is not None:
+            check_plan(c, status.plan, vehicle.state_at(t_ns).pose)
+            publish(vehicle, status.plan, t_ns)
+        if status.outcome is not None:
+            break
+    assert status.outcome is Outcome.ARRIVED and t_ns > c.deadline_ns + NS_PER_S
+    assert status.arrival_lateness == pytest.approx(first.lateness, abs=1e-3)
 
 
 def test_at_the_goal_with_a_short_deadline_the_empty_path_arrives_at_once():

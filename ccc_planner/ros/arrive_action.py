@@ -9,7 +9,8 @@ A goal is accepted while the node is active (rejected while inactive, as Nav2's 
 * an :class:`~ccc_planner.ros.following.ArrivalFollower` plans from the latest odometry and replans on each
   later one; feedback (remaining length, predicted arrival and lateness, replans) at most ``feedback_rate`` Hz;
 * it ends SUCCEEDED (error_code NONE) when the vehicle arrived, ABORTED with DEADLINE_MISSED when the
-  deadline plus ``arrival_grace_time`` passed first (also when odometry stopped coming), ABORTED with
+  controller's give-up time passed first (``arrival_grace_time`` after the later of the deadline and the arrival
+  predicted then; also when odometry stopped coming), ABORTED with
   PREEMPTED when a new goal (or an ``arrival_deadline`` in odometry mode) replaced it, CANCELED (error_code
   CANCELED, an empty Path published) on a cancel request, ABORTED with UNKNOWN when the node is deactivated.
 
@@ -257,11 +258,11 @@ class ArriveAction:
         mission.handle.publish_feedback(feedback)
 
     def _check_stalled(self) -> None:
-        """End a goal whose odometry stopped: DEADLINE_MISSED once the deadline plus grace time passed."""
+        """End a goal whose odometry stopped: DEADLINE_MISSED once the controller's give-up time passed (the grace
+        time after the later of the deadline and the predicted arrival)."""
         mission = self.mission
-        grace_ns = round(self._node.config.arrival_grace_time * 1e9)
         now = self._node.get_clock().now().nanoseconds
-        if mission is not None and mission.follower is not None and now > mission.deadline_ns + grace_ns:
+        if mission is not None and mission.follower is not None and now > mission.follower.controller.give_up_ns:
             self._end(mission, Result.DEADLINE_MISSED, "no odometry reached the goal by the deadline plus "
                                                        "the grace time (odometry stopped?)")
 

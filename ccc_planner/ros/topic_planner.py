@@ -7,7 +7,8 @@ stamp, or the output stamp (node clock now) if that is 0. The start is the lates
 
 With ``start_source`` ``odometry`` and an ``arrival_deadline``, the node follows the vehicle: an
 :class:`~ccc_planner.ros.following.ArrivalFollower` replans on odometry so that it arrives at the deadline
-(until it is at the goal or the deadline plus ``arrival_grace_time`` has passed). Otherwise one plan per
+(until it is at the goal or ``arrival_grace_time`` has passed after the later of the deadline and the arrival
+predicted then). Otherwise one plan per
 change of the inputs (odometry alone does not replan).
 """
 
