@@ -386,15 +386,36 @@ def _optional_radius(data: dict, key: str, name: str, missing: float) -> float:
     return missing if value is None else as_number(value, f"{name}.{key}")
 
 
+def _given_end(rebuilt: Segment, seg: dict, label: str, scale: float) -> Segment:
+    """``rebuilt`` with the given end pose, centre and length (the length checked by the caller; the end and the
+    centre must lie within ``READBACK_TOL`` x ``scale`` of the rebuilt ones): a printed path reads back bit for
+    bit (rebuilding the end from the centre of a nearly straight arc of radius 1e8 m alone would lose 1e-8 m)."""
+    end = as_pose(seg.get("end"), f"{label}.end")
+    if (math.hypot(end.x - rebuilt.end.x, end.y - rebuilt.end.y) > READBACK_TOL * scale
+            or abs(wrap_to_pi(end.theta - rebuilt.end.theta)) > READBACK_TOL * scale):
+        raise InvalidInputError(f"{label}.end", list(end), f"is not where the segment ends ({list(rebuilt.end)})")
+    center, raw = rebuilt.center, seg.get("center")
+    if center is not None and raw is not None:
+        if not (isinstance(raw, (list, tuple)) and len(raw) == 2):
+            raise InvalidInputError(f"{label}.center", raw, "a centre is two numbers (x, y metres)")
+        cx, cy = as_number(raw[0], f"{label}.center[0]"), as_number(raw[1], f"{label}.center[1]")
+        if not math.hypot(cx - center[0], cy - center[1]) <= READBACK_TOL * scale:
+            raise InvalidInputError(f"{label}.center", raw, f"is not the arc's centre ({list(center)})")
+        center = (cx, cy)
+    return rebuilt._replace(end=end, center=center, length=float(seg["length"]))
+
+
 def trajectory_from_dict(data: object, name: str = "reference") -> Trajectory:
     """The :class:`Trajectory` of a :meth:`Trajectory.to_dict` dictionary (e.g. a path ``ccc-plan path`` printed,
     given back as the reference of the objective ``nearest``); :class:`InvalidInputError` naming the field if it
     is no such path.
 
-    The segments are rebuilt from the first one's start pose and each one's signed radius (metres, ``None`` for
-    a straight) and angle (radians) or length (metres), so the result is exact G1 geometry; each given start
-    must lie within ``READBACK_TOL`` of where the previous segment ends, and an arc's length must be |r| x angle
-    to that tolerance.  ``r1``, ``r3``, ``k`` and ``r2`` (the family) are taken as given; ``r_min`` must be > 0.
+    Each segment is checked against the one rebuilt from where the previous one ends and its signed radius
+    (metres, ``None`` for a straight) and angle (radians) or length (metres): its given start, end and centre
+    must lie within ``READBACK_TOL`` of the rebuilt ones, and an arc's length must be |r| x angle to that
+    tolerance; the given end and centre are kept (a printed path reads back as itself) and each segment starts
+    exactly where the previous one ends (G1).  ``r1``, ``r3``, ``k`` and ``r2`` (the family) are taken as given;
+    ``r_min`` must be > 0.
     """
     if not isinstance(data, dict):
         raise InvalidInputError(name, data, "a path is a JSON object as ccc-plan path prints it (with segments)")
@@ -417,7 +438,7 @@ def trajectory_from_dict(data: object, name: str = "reference") -> Trajectory:
                                     f"ends ({list(start)})")
         radius = seg.get("signed_radius")
         if radius is None:
-            built.append(straight_segment(start, length))
+            built.append(_given_end(straight_segment(start, length), seg, label, scale))
             continue
         radius = as_number(radius, f"{label}.signed_radius")
         if not math.isfinite(radius) or radius == 0.0:
@@ -426,7 +447,7 @@ def trajectory_from_dict(data: object, name: str = "reference") -> Trajectory:
         if angle > TWO_PI * (1.0 + READBACK_TOL) or abs(abs(radius) * angle - length) > READBACK_TOL * scale:
             raise InvalidInputError(f"{label}.angle", angle, f"does not match the length {length!r} m of an arc of "
                                     f"radius {radius!r} m (an angle in [0, 2 pi] with length = |r| x angle)")
-        built.append(arc_segment(start, radius, angle))
+        built.append(_given_end(arc_segment(start, radius, angle), seg, label, max(scale, abs(radius))))
     total = math.fsum(s.length for s in built)
     desired = data.get("desired_length")
     k = data.get("k")

@@ -318,8 +318,8 @@ def test_many_goals_preemptions_and_cancels_are_all_answered(ros: RosEnv, goals:
         v.wait_odometry()
         codes: list[int] = []
         for i in range(goals):
+            count = len(v.path.snapshot()) + 1  # counted before the goal: its Path may arrive before send() returns
             handle = v.send(deadline_ns=v.t_ns + 9 * NS)
-            count = len(v.path.snapshot()) + 1
             if i < preemptions:
                 preempted = handle
                 handle = v.send(deadline_ns=v.t_ns + 10 * NS)

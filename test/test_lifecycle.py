@@ -229,3 +229,20 @@ def test_transitions_run_in_the_spinning_thread_of_the_guarded_executor(ros: Ros
         executor.shutdown(timeout_sec=5.0)
         thread.join(timeout=5.0)
         node.destroy_node()
+
+
+def test_destroying_the_node_leaves_nothing_in_the_graph(ros: RosEnv) -> None:
+    """destroy_node (without a shutdown transition) removes every topic of the node, also those of the action
+    server and the lifecycle state machine (rclpy's LifecycleNode left ``~/transition_event`` and
+    ``~/arrive/_action/*`` in the graph until the context ended)."""
+    ns = unique_namespace("gone")
+    node = CCCPlannerNode(context=ros.context, namespace=ns)
+    ros.add_node(node)
+
+    def topics() -> list[str]:
+        return [name for name, _ in ros.probe.get_topic_names_and_types() if name.startswith(f"{ns}/")]
+
+    assert wait_for(lambda: f"{ns}/ccc_planner/transition_event" in topics()
+                    and f"{ns}/ccc_planner/arrive/_action/status" in topics())
+    ros.remove_node(node)
+    assert wait_for(lambda: not topics()), topics()

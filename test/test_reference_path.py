@@ -38,10 +38,7 @@ def test_a_printed_path_reads_back_as_the_same_path(x, y, th0, th1, r_min, stret
     assert_valid_path(back, start, goal, length, r_min)
     assert back.word == traj.word and family_of(back) == family_of(traj)
     assert (back.r1, back.r3) == (traj.r1, traj.r3) and (math.isnan(traj.k) or back.k == traj.k)
-    assert len(back.changeover_points) == len(traj.changeover_points)
-    scale = max(1.0, length)
-    for a, b in zip(back.segments, traj.segments):
-        assert math.dist(a.end[:2], b.end[:2]) <= 1e-12 * scale
+    assert back.to_dict() == traj.to_dict()  # bit for bit: the given ends and centres are kept
 
 
 def _example_dict() -> dict:
@@ -60,6 +57,10 @@ def _example_dict() -> dict:
     (lambda d: d["segments"][0].update(length=float("nan")), "reference.segments[0].length"),
     (lambda d: d["segments"][2].update(start="here"), "reference.segments[2].start"),
     (lambda d: d.update(segments=[7]), "reference.segments[0]"),
+    (lambda d: d["segments"][0].update(end=[0.0, 0.0, 0.0]), "reference.segments[0].end"),
+    (lambda d: d["segments"][1].update(center=[1.0, 2.0]), "reference.segments[1].center"),
+    (lambda d: d["segments"][1].update(center=[1.0]), "reference.segments[1].center"),
+    (lambda d: d["segments"][1].update(center=[None, 2.0]), "reference.segments[1].center[0]"),
 ])
 def test_an_edited_path_is_refused_naming_the_field(edit, field):
     d = _example_dict()

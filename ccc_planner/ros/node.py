@@ -246,6 +246,14 @@ class CCCPlannerNode(LifecycleNode):
         self._destroy_entities()
         return super().on_error(state)
 
+    def destroy_node(self) -> None:
+        """Destroy what configure created, then the node. rclpy's LifecycleNode (Jazzy) destroys neither an action
+        server nor its state machine with the node: their topics (``~/arrive/_action/*``, ``~/transition_event``)
+        stayed in the graph until the context ended."""
+        self._destroy_entities()
+        super().destroy_node()
+        self._state_machine.destroy_when_not_in_use()  # rclpy keeps it private; there is no public way
+
     def _destroy_entities(self) -> None:
         self.arrive.destroy()
         self.topics.destroy_clock_poll()
