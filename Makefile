@@ -38,13 +38,14 @@ MSG_SOURCES := $(wildcard ccc_planner_msgs/msg/*.msg ccc_planner_msgs/srv/*.srv 
 PKG_SOURCES := package.xml setup.py setup.cfg resource/ccc_planner \
 	$(wildcard launch/*.launch.py config/*.yaml)
 
-.PHONY: help setup build run feed test lint fuzz demo bench clean distclean
+.PHONY: help setup build run feed test lint fuzz demo demo-mission bench clean distclean
 
 help:
 	@echo "make setup   venv + colcon build (idempotent)"
 	@echo "make run     run ccc_planner_node with config/ccc_planner.yaml"
 	@echo "make feed    (second shell, while make run runs) send it the paper's Example 1, print the Path"
 	@echo "make test    ruff + pytest (ROS_DOMAIN_ID=$(ROS_DOMAIN_ID), override with ROS_DOMAIN_ID=N)"
+	@echo "make demo-mission   node + vehicle simulator: a 30 s mission with a 2 s stall, arriving on time"
 	@echo "make lint | demo | bench | fuzz | clean"
 
 setup: $(BUILD_STAMP)
@@ -90,6 +91,11 @@ test: setup
 
 demo: setup
 	$(ENV) python scripts/demo.py
+
+# DEMO_MISSION_ARGS="--time-scale 2 --stall-duration 4" etc. (scripts/demo_mission.py --help)
+DEMO_MISSION_ARGS ?=
+demo-mission: setup
+	$(ENV) python scripts/demo_mission.py $(DEMO_MISSION_ARGS)
 
 bench: setup
 	$(ENV) python bench/run.py

@@ -29,6 +29,7 @@ setup(
             "ccc_planner_node = ccc_planner.ros.executables:planner_node",
             "ccc-plan = ccc_planner.cli:main",
             "ccc-feed = ccc_planner.ros.feed:main",
+            "ccc-mission = ccc_planner.ros.mission:main",
             "ccc-bag = ccc_planner.bag.cli:main",
             "ccc_vehicle_sim = ccc_planner.ros.executables:vehicle_sim",
         ],

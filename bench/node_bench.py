@@ -12,7 +12,9 @@ this process publishes ``start_pose``/``goal_pose`` once and then ``desired_leng
   keeps only the newest input, depth 10; the latched outputs have depth 1, so a plan overtaken before
   delivery also counts as superseded here);
 * memory: the node's resident set size (``VmRSS`` of ``/proc/<pid>/status``) after a warm-up and after the
-  latency run of 10^4 requests.
+  latency run of 10^4 requests;
+* arrival (``run_arrival``, also alone: ``--arrival``): odometry -> replanned Path latency of the ``~/arrive``
+  action for a vehicle standing still (a replan per ``replan_period``), and the action's feedback rate.
 
 ``NodeProcess`` (start/stop the node, its RSS) is also used by ``test/test_node_fuzz.py`` and
 ``test/test_param_abuse.py``.
@@ -233,6 +235,100 @@ def run(quick: bool = False, n_requests: int | None = None) -> dict[str, Any]:
             out["node_alive"] = node.alive()
         finally:
             out["node_exit"] = node.stop()
+    out["arrival"] = run_arrival(quick)
+    return out
+
+
+#: The arrival benchmark's mission: the vehicle stands at START (a stall) while the node replans to GOAL.
+ARRIVAL_GOAL = (10.0, 4.0, 0.5)
+#: Seconds to the deadline when the goal is sent: long enough that speed x time to go stays reachable throughout.
+ARRIVAL_TIME = 60.0
+#: Hz of the odometry this process publishes, and the node's replan_period (s): a replan per period while it stands.
+ARRIVAL_ODOM_RATE = 100.0
+ARRIVAL_REPLAN_PERIOD = 0.05
+
+
+def run_arrival(quick: bool = False) -> dict[str, Any]:
+    """Odometry -> replanned Path latency and the ``~/arrive`` action's feedback rate.
+
+    The node (``start_source:=odometry``, ``replan_period`` ARRIVAL_REPLAN_PERIOD s, wall clock) gets an Arrive
+    goal with the deadline ARRIVAL_TIME s ahead; this process publishes odometry at ARRIVAL_ODOM_RATE Hz of a
+    vehicle that stands still at START, so it falls behind the plan's schedule and every replan period one
+    odometry message triggers a replan (the time slip exceeds ``replan_time_tolerance``). The replanned Path's
+    first pose is stamped with that odometry's stamp: latency = its publish -> the serialized Path received (ms).
+    Feedback: messages per second of the run, and the intervals between them (ms).
+    """
+    from builtin_interfaces.msg import Time
+    from ccc_planner_msgs.action import Arrive
+    from nav_msgs.msg import Odometry, Path
+    from rclpy.action import ActionClient
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from rclpy.serialization import deserialize_message
+    from ros_helpers import RosEnv, pose_msg, unique_namespace, wait_for
+
+    samples = 100 if quick else 600
+    out: dict[str, Any] = {"quick": quick, "odometry_hz": ARRIVAL_ODOM_RATE, "replan_period_s": ARRIVAL_REPLAN_PERIOD}
+    with RosEnv("bench_arrival") as env:
+        ns = unique_namespace("bench_arrive")
+        node = NodeProcess(ns, env.domain_id, {"start_source": "odometry", "replan_period": ARRIVAL_REPLAN_PERIOD})
+        deep = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.VOLATILE)
+        paths = _Stamped(env.probe, Path, f"{ns}/path", deep, raw=True)
+        odom_pub = env.publisher(Odometry, f"{ns}/odom", QoSProfile(depth=10))
+        client = ActionClient(env.probe, Arrive, f"{ns}/ccc_planner/arrive")
+        feedback: list[float] = []
+        published: dict[int, float] = {}
+        try:
+            assert client.wait_for_server(timeout_sec=30.0), "no ~/arrive server:\n" + node.log_text()
+            odom = Odometry()
+            odom.header.frame_id = "map"
+            odom.pose.pose = pose_msg(*START).pose
+
+            def publish_odometry() -> None:
+                stamp = time.time_ns()
+                odom.header.stamp = Time(sec=stamp // 1_000_000_000, nanosec=stamp % 1_000_000_000)
+                published[stamp] = time.perf_counter()
+                odom_pub.publish(odom)
+
+            for _ in range(20):  # the node's first odometry
+                publish_odometry()
+                time.sleep(1.0 / ARRIVAL_ODOM_RATE)
+            deadline = time.time_ns() + round(ARRIVAL_TIME * 1e9)
+            goal = Arrive.Goal(goal=pose_msg(*ARRIVAL_GOAL), deadline=Time(sec=deadline // 1_000_000_000,
+                                                                           nanosec=deadline % 1_000_000_000))
+            sent = client.send_goal_async(goal, feedback_callback=lambda _msg: feedback.append(time.perf_counter()))
+            assert wait_for(sent.done, 10.0) and sent.result().accepted, "goal not accepted:\n" + node.log_text()
+            n0 = paths.count()
+            print(f"[node] odometry -> replanned path: {samples} replans ...", file=sys.stderr, flush=True)
+            t_start = time.perf_counter()
+            next_at = t_start
+            while paths.count() - n0 < samples + 1 and time.perf_counter() - t_start < 4.0 * samples:
+                publish_odometry()
+                next_at += 1.0 / ARRIVAL_ODOM_RATE
+                time.sleep(max(0.0, next_at - time.perf_counter()))
+            t_run = time.perf_counter() - t_start
+            time.sleep(0.2)
+            latencies, unmatched = [], 0
+            for received, raw in paths.since(n0 + 1):  # the first plan answers the goal, not an odometry
+                first = deserialize_message(raw, Path).poses[0].header.stamp  # the plan's start: the odometry's
+                sent_at = published.get(first.sec * 1_000_000_000 + first.nanosec)
+                if sent_at is None:
+                    unmatched += 1
+                else:
+                    latencies.append((received - sent_at) * 1e3)
+            out["replan_latency"] = {**_pct(latencies), "unmatched": unmatched}
+            out["replans_per_s"] = len(latencies) / t_run
+            during = [t for t in feedback if t_start <= t <= t_start + t_run]
+            gaps = [(b - a) * 1e3 for a, b in zip(during, during[1:])]
+            out["feedback"] = {"messages": len(during), "seconds": t_run, "rate_hz": len(during) / t_run,
+                               "interval": _pct(gaps) if gaps else None}
+            handle = sent.result()
+            cancel = handle.cancel_goal_async()
+            wait_for(cancel.done, 10.0)
+            out["node_alive"] = node.alive()
+        finally:
+            env.run_in_executor(client.destroy)
+            out["node_exit"] = node.stop()
     return out
 
 
@@ -243,6 +339,8 @@ if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--requests", type=int, default=None)
+    ap.add_argument("--arrival", action="store_true", help="only the ~/arrive rows (replan latency, feedback rate)")
     a = ap.parse_args()
-    print(json.dumps(run(a.quick, a.requests), indent=1, default=lambda o: None if isinstance(o, float)
+    results = run_arrival(a.quick) if a.arrival else run(a.quick, a.requests)
+    print(json.dumps(results, indent=1, default=lambda o: None if isinstance(o, float)
                      and not math.isfinite(o) else str(o)))

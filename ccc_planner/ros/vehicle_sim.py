@@ -40,6 +40,7 @@ from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, Paramete
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -431,6 +432,10 @@ def main(args: Sequence[str] | None = None) -> int:
     except (InvalidInputError, ParameterException) as exc:
         rclpy.logging.get_logger(NODE_NAME).fatal(f"invalid configuration: {exc}")
         status = 1
+    except rclpy_implementation.RCLError:
+        if rclpy.ok():
+            raise
+        # a signal shut the context down while the executor built its wait set: a clean stop too
     finally:
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not interrupt the clean-up
         if node is not None:
