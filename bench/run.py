@@ -125,7 +125,23 @@ def node_rows(node: dict[str, Any], checked: dict[str, Any] | None = None) -> li
     mem = node["memory"]
     rows.append(_row(f"node RSS growth over {mem['requests']} requests", "< 5", mem["growth_mb"], "MB",
                      mem["growth_mb"] < 5.0, f"{mem['rss_before_mb']:.1f} -> {mem['rss_after_mb']:.1f} MB"))
-    return rows
+    return rows + arrival_rows(node.get("arrival", {}))
+
+
+def arrival_rows(arrival: dict[str, Any]) -> list[dict]:
+    """Rows of ``node_bench.run_arrival`` (issue 13 asks to report them; no target): odometry -> replanned
+    Path latency and the ``~/arrive`` feedback rate."""
+    latency, feedback = arrival.get("replan_latency"), arrival.get("feedback")
+    if not latency or not feedback:
+        return [_row("odometry -> replanned Path", "-", None, "", None, str(arrival.get("error", "not run")))]
+    note = (f"{latency['n']} replans at {arrival['odometry_hz']:g} Hz odometry, replan_period "
+            f"{arrival['replan_period_s']:g} s; {latency.get('unmatched', 0)} unmatched")
+    return [
+        _row("odometry -> replanned Path median", "-", latency["median_ms"], "ms", None, note),
+        _row("odometry -> replanned Path p99", "-", latency["p99_ms"], "ms", None),
+        _row("~/arrive feedback rate", "<= 10", feedback["rate_hz"], "Hz", feedback["rate_hz"] <= 10.0 * 1.01,
+             f"feedback_rate 10 Hz; {feedback['messages']} messages in {feedback['seconds']:.1f} s"),
+    ]
 
 
 def _fmt(v: float | None) -> str:

@@ -36,7 +36,7 @@ import numpy as np
 from .choice import MemberChoice, build_choices, choose_paths
 from .errors import CCCPlannerError, InvalidInputError, PlanningFailure, UnreachableLengthError
 from .geometry import TWO_PI, Trajectory
-from .reachability import ACCEPT_TOL, intervals_and_pieces_unchecked, length_intervals
+from .reachability import ACCEPT_TOL, ReachableIntervals, intervals_and_pieces_unchecked, length_intervals
 from .solver import plan, validated_query, with_desired_length
 from .tolerances import problem_scale
 
@@ -150,18 +150,30 @@ def _plan_one(start, goal, length, r_min, objective: str) -> BatchResult:
 
 def _solve_here(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_mins: np.ndarray,
                 build: bool = True) -> list[BatchResult | MemberChoice]:
-    """Paper-objective results of N validated queries (metres, radians): paths (or, with ``build=False``,
-    the :class:`MemberChoice` of queries whose path is a plain family member) and errors."""
-    results: list[BatchResult | MemberChoice | None] = [None] * len(lengths)
+    """:func:`solve_reachable` of N validated queries (metres, radians), their reachable sets computed here."""
     reach, pieces = intervals_and_pieces_unchecked(starts, goals, r_mins)  # validated by _parse
-    inside, targets = _contained_and_snapped(reach, lengths, r_mins)
+    return solve_reachable(starts, goals, lengths, r_mins, reach, pieces, build)
+
+
+def solve_reachable(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_mins: np.ndarray,
+                    reach: ReachableIntervals, pieces: np.ndarray, build: bool = True, chunk: int = CHUNK
+                    ) -> list[BatchResult | MemberChoice]:
+    """Paper-objective results of N validated queries: poses (N, 3), finite lengths >= 0 and r_mins (N,) (metres,
+    radians) whose reachable sets ``reach`` and Dubins pieces ``pieces`` (8, 3, N) are computed already
+    (:func:`ccc_planner.reachability.intervals_and_pieces_unchecked` of the same arrays).
+
+    Each result is the path (with ``build=False``, the :class:`MemberChoice` of a query whose path is a plain
+    family member), an :class:`UnreachableLengthError` or a :class:`PlanningFailure`.  ``chunk``: queries
+    searched together (the results do not depend on it)."""
+    results: list[BatchResult | MemberChoice | None] = [None] * len(lengths)
+    inside, targets = contained_and_snapped(reach, lengths, r_mins)
     for j in np.flatnonzero(~inside).tolist():
         intervals = length_intervals(float(reach.l_m[j]), float(reach.l1[j]), float(reach.l2[j]),
                                      bool(reach.has_gap[j]), bool(reach.class_code[j] == 0), float(r_mins[j]))
         results[j] = UnreachableLengthError(float(lengths[j]), intervals)
     keep_arr = np.flatnonzero(inside)
-    for lo in range(0, keep_arr.size, CHUNK):  # per-query independent: chunks keep the arrays in cache
-        part = keep_arr[lo:lo + CHUNK]
+    for lo in range(0, keep_arr.size, chunk):  # per-query independent: chunks keep the arrays in cache
+        part = keep_arr[lo:lo + chunk]
         paths = choose_paths(starts[part], goals[part], targets[part], r_mins[part], pieces[:, :, part], build=build)
         for j, path in zip(part.tolist(), paths):
             length = float(lengths[j])
@@ -176,9 +188,11 @@ def _solve_here(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_mi
     return results  # type: ignore[return-value]
 
 
-def _contained_and_snapped(reach, lengths: np.ndarray, r_mins: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Vectorised :func:`intervals_contain` and :func:`snap_length` of every query's
-    :func:`length_intervals` (the same operations, so the same decisions and lengths, metres)."""
+def contained_and_snapped(reach: ReachableIntervals, lengths: np.ndarray, r_mins: np.ndarray
+                          ) -> tuple[np.ndarray, np.ndarray]:
+    """Which lengths (metres) lie in their sets (:func:`ccc_planner.reachability.intervals_contain`, vectorised)
+    and the lengths snapped into them (:func:`ccc_planner.reachability.snap_length`) for every query's
+    :func:`~ccc_planner.reachability.length_intervals`: the same operations, so the same decisions and lengths."""
     l_m, coincident = reach.l_m, reach.class_code == 0
     with np.errstate(invalid="ignore"):  # l1, l2 are nan where there is no gap
         upper = np.where(coincident, l_m, np.maximum(reach.l1, l_m))

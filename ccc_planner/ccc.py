@@ -150,6 +150,12 @@ class FamilyGeometry:
         key = index if isinstance(index, tuple) else (index,)
         return FamilyGeometry._of_stacked(self._stacked[(slice(None), *key)], self.exists[key])
 
+    @staticmethod
+    def concatenate(parts: list[FamilyGeometry]) -> FamilyGeometry:
+        """The families of 1-D ``parts``, one after the other."""
+        return FamilyGeometry._of_stacked(np.concatenate([p._stacked for p in parts], axis=1),
+                                          np.concatenate([p.exists for p in parts]))
+
     def expanded(self) -> FamilyGeometry:
         """Every field with a trailing axis, so parameters k of shape (F, P) broadcast against it."""
         return FamilyGeometry._of_stacked(self._stacked[:, :, None], self.exists[:, None])
@@ -336,12 +342,32 @@ def _cos_sin(k: np.ndarray, offset: np.ndarray | None) -> tuple[np.ndarray, np.n
 
 def _evaluate(g: FamilyGeometry, k, loop1, loop3, offset) -> FamilyMember:
     ck, sk, k = _cos_sin(k, offset)
-    w1x, w1y, w3x, w3y, kappa2, phi1, phi2, phi3, len1, len2, len3, length = _arcs(g, ck, sk, loop1, loop3)
+    return _completed(g, k, _arcs(g, ck, sk, loop1, loop3))
+
+
+def _completed(g: FamilyGeometry, k: np.ndarray, arcs: MemberArcs) -> FamilyMember:
+    """The member of its arcs: changeover points and headings there (the rest of :func:`evaluate`)."""
+    w1x, w1y, w3x, w3y, kappa2, phi1, phi2, phi3, len1, len2, len3, length = arcs
     c1x, c1y = g.o1x - g.r1 * w1x, g.o1y - g.r1 * w1y
     c2x, c2y = g.o3x - g.r3 * w3x, g.o3y - g.r3 * w3y
     theta1 = np.arctan2(-w1x, w1y)
     theta2 = np.arctan2(-w3x, w3y)
     return FamilyMember(k, c1x, c1y, c2x, c2y, theta1, theta2, kappa2, phi1, phi2, phi3, len1, len2, len3, length)
+
+
+def member_arcs(g: FamilyGeometry, k: np.ndarray, loop1: np.ndarray | bool = False, loop3: np.ndarray | bool = False,
+                offset: np.ndarray | None = None) -> tuple[np.ndarray, MemberArcs]:
+    """The parameters (``k + offset`` with an offset; radians) and the arcs of the members at ``k``: the part of
+    :func:`evaluate` (same arguments) a root-finder iterates on; :func:`completed_member` of them is ``evaluate``."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ck, sk, k = _cos_sin(k, offset)
+        return k, _arcs(g, ck, sk, loop1, loop3)
+
+
+def completed_member(g: FamilyGeometry, k: np.ndarray, arcs: MemberArcs) -> FamilyMember:
+    """The :class:`FamilyMember` of :func:`member_arcs` ``(k, arcs)``: the very values of :func:`evaluate`."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return _completed(g, k, arcs)
 
 
 def member_lengths(g: FamilyGeometry, k: np.ndarray, loop1: np.ndarray | bool = False,
@@ -355,7 +381,7 @@ def member_lengths(g: FamilyGeometry, k: np.ndarray, loop1: np.ndarray | bool = 
     return arcs.length, arcs.phi1, arcs.phi3
 
 
-class _Arcs(NamedTuple):
+class MemberArcs(NamedTuple):
     """The arcs of members (arrays): unit normals w1, w3 at c1, c2, middle curvature (1/m), arc angles (radians),
     arc lengths and total length (metres)."""
 
@@ -373,7 +399,7 @@ class _Arcs(NamedTuple):
     length: np.ndarray
 
 
-def _arcs(g: FamilyGeometry, ck, sk, loop1, loop3) -> _Arcs:
+def _arcs(g: FamilyGeometry, ck, sk, loop1, loop3) -> MemberArcs:
     """The arcs of the members at cos k, sin k (``inf`` length where the family does not exist or the straight
     runs backwards)."""
     n1x, n1y, n3x, n3y, w1x, w1y, w3x, w3y, den1 = _normals(g, ck, sk)
@@ -393,7 +419,7 @@ def _arcs(g: FamilyGeometry, ck, sk, loop1, loop3) -> _Arcs:
     len3 = g.abs_r3 * phi3
     length = len1 + len2 + len3
     length = np.where(g.exists & np.isfinite(length), length, np.inf)
-    return _Arcs(w1x, w1y, w3x, w3y, kappa2, phi1, phi2, phi3, len1, len2, len3, length)
+    return MemberArcs(w1x, w1y, w3x, w3y, kappa2, phi1, phi2, phi3, len1, len2, len3, length)
 
 
 def _middle_arc(chx, chy, tx, ty, kappa2, touch):
@@ -535,30 +561,37 @@ def member_path(row: tuple, r_min: float, desired_length: float) -> Trajectory:
     p1 = fast_tuple(Pose, (c1x, c1y, theta1))
     p2 = fast_tuple(Pose, (c2x, c2y, theta2))
     pieces: list[Segment] = []
-    letters: list[str] = []
-    curvatures: list[float] = []
+    lengths: list[float] = []
+    changeovers: list[tuple[float, float]] = []  # starts of pieces whose curvature differs from the one before
+    word = ""
+    curvature = None
     if len1 > 0.0:
         pieces.append(fast_tuple(Segment, (r1, (o1x, o1y), start, p1, phi1, len1)))
-        letters.append("L" if r1 > 0 else "R")
-        curvatures.append(1.0 / r1)
+        lengths.append(len1)
+        word = "L" if r1 > 0 else "R"
+        curvature = 1.0 / r1
     if len2 > 0.0:
         if math.isinf(r2):
             pieces.append(fast_tuple(Segment, (None, None, p1, fast_tuple(Pose, (c2x, c2y, theta1)), 0.0, len2)))
-            letters.append("S")
-            curvatures.append(0.0)
+            word += "S"
+            middle = 0.0
         else:
             pieces.append(fast_tuple(Segment, (r2, turning_center(p1, r2), p1, p2, phi2, len2)))
-            letters.append("L" if r2 > 0 else "R")
-            curvatures.append(1.0 / r2)
+            word += "L" if r2 > 0 else "R"
+            middle = 1.0 / r2
+        lengths.append(len2)
+        if curvature is not None and middle != curvature:
+            changeovers.append((c1x, c1y))
+        curvature = middle
     if len3 > 0.0:
         pieces.append(fast_tuple(Segment, (r3, (o3x, o3y), p2, goal, phi3, len3)))
-        letters.append("L" if r3 > 0 else "R")
-        curvatures.append(1.0 / r3)
-    changeovers = tuple((seg.start.x, seg.start.y) for seg, before, after in
-                        zip(pieces[1:], curvatures, curvatures[1:]) if after != before)
-    total = math.fsum([seg.length for seg in pieces])
-    return fast_tuple(Trajectory, ("".join(letters), tuple(pieces), start, goal, total, desired_length, r_min,
-                                   r1, r2, r3, k, changeovers))
+        lengths.append(len3)
+        word += "L" if r3 > 0 else "R"
+        last = 1.0 / r3
+        if curvature is not None and last != curvature:
+            changeovers.append((c2x, c2y))
+    return fast_tuple(Trajectory, (word, tuple(pieces), start, goal, math.fsum(lengths), desired_length, r_min,
+                                   r1, r2, r3, k, tuple(changeovers)))
 
 
 #: ``tuple.__new__``: a named tuple from a tuple, without the Python frame of its ``__new__``.

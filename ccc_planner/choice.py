@@ -81,7 +81,8 @@ def _terminal_families(starts: np.ndarray, goals: np.ndarray, r_mins: np.ndarray
 
 def _problem_scales(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r_mins: np.ndarray) -> np.ndarray:
     """:func:`ccc_planner.tolerances.problem_scale` of N queries (metres)."""
-    return np.maximum.reduce([np.ones(len(lengths)), np.hypot(*(goals[:, :2] - starts[:, :2]).T), lengths, r_mins])
+    distance = np.hypot(goals[:, 0] - starts[:, 0], goals[:, 1] - starts[:, 1])
+    return np.maximum(np.maximum(np.maximum(1.0, distance), lengths), r_mins)
 
 
 def _best_family_members(starts, goals, lengths, r_mins, scale, grid: int, build: np.ndarray | None = None
@@ -100,7 +101,8 @@ def _best_family_members(starts, goals, lengths, r_mins, scale, grid: int, build
     query = fam // 4
     imprecise = np.abs(m.length - np.repeat(lengths, 4)[fam]) > PRECISE_FRACTION * LENGTH_TOL * scale[fam // 4]
     order = np.lexsort((m.k, fam, jump, peak, changeovers, imprecise, query))
-    first = order[np.r_[True, query[order][1:] != query[order][:-1]]]
+    ranked = query[order]
+    first = order[np.concatenate(([True], ranked[1:] != ranked[:-1]))]
     built = first if build is None else first[build[query[first]]]
     paths = member_trajectories(sub, m, built, r_mins[query[built]], lengths[query[built]])
     out: dict[int, Trajectory | MemberChoice] = dict(zip(query[built].tolist(), paths))

@@ -28,7 +28,6 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from . import time_sets
-from .choice import choose_paths
 from .errors import CCCPlannerError, InvalidInputError, PlanningFailure, UnreachableLengthError, format_intervals
 from .geometry import (
     MAX_LENGTH_RATIO,
@@ -45,14 +44,11 @@ from .geometry import (
     reduced_heading,
 )
 from .reachability import (
-    ACCEPT_TOL,
     ReachableIntervals,
     intervals_and_pieces_unchecked,
-    length_intervals,
     reachable_intervals,
 )
-from .solver import OBJECTIVES, plan, validated_query, with_desired_length
-from .tolerances import problem_scale
+from .solver import OBJECTIVES, plan, validated_query
 
 #: Queries :func:`plan_reachable` searches together (each is searched independently of the others: this only
 #: trades numpy's per-call cost against cache misses); as many as a task of ``plan_batch`` on a cluster.
@@ -782,53 +778,28 @@ def plan_reachable(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r
     """Paper-objective paths of N queries whose poses (N, 3) and r_mins (N,) (metres, radians) are validated and
     whose reachable sets ``reach`` and Dubins pieces ``pieces`` (8, 3, N) are computed already
     (:func:`ccc_planner.reachability.intervals_and_pieces_unchecked` of the same arrays): what
-    :func:`~ccc_planner.batch.plan_batch` does in this process (the same checks of the lengths, in metres, the
-    same snapping into the set, the same vectorised search, so the same paths and
-    errors), without parsing each request or computing the sets again.  Each result is the path or its error."""
-    results: list[Trajectory | CCCPlannerError | None] = [None] * lengths.size
+    :func:`~ccc_planner.batch.plan_batch` does in this process (the same checks of the lengths, in metres, then
+    :func:`ccc_planner.batch.solve_reachable`: the same snapping into the set and vectorised search, so the same
+    paths and errors), without parsing each request or computing the sets again.  Each result is the path or
+    its error."""
+    from .batch import solve_reachable  # here: importing this module does not pay for the process pools
+
     checked = np.isfinite(lengths) & (lengths >= 0.0) & (lengths <= MAX_LENGTH_RATIO * r_mins)
+    if checked.all():
+        return solve_reachable(starts, goals, lengths, r_mins, reach, pieces, chunk=PLAN_CHUNK)  # type: ignore[return-value]
+    results: list[Trajectory | CCCPlannerError | None] = [None] * lengths.size
     for j in np.flatnonzero(~checked).tolist():  # as plan_batch: validated_query names the length
         try:
             validated_query(starts[j].tolist(), goals[j].tolist(), float(lengths[j]), float(r_mins[j]), "paper")
         except InvalidInputError as error:
             results[j] = error
-    inside, targets = _contained_and_snapped(reach, np.where(checked, lengths, 0.0), r_mins)  # checked: finite
-    for j in np.flatnonzero(checked & ~inside).tolist():
-        intervals = length_intervals(float(reach.l_m[j]), float(reach.l1[j]), float(reach.l2[j]),
-                                     bool(reach.has_gap[j]), bool(reach.class_code[j] == 0), float(r_mins[j]))
-        results[j] = UnreachableLengthError(float(lengths[j]), intervals)
-    todo = np.flatnonzero(checked & inside)
-    for lo in range(0, todo.size, PLAN_CHUNK):
-        part = todo[lo:lo + PLAN_CHUNK]
-        paths = choose_paths(starts[part], goals[part], targets[part], r_mins[part], pieces[:, :, part])
-        for j, path in zip(part.tolist(), paths):
-            length = float(lengths[j])
-            if isinstance(path, Trajectory):
-                results[j] = with_desired_length(path, length)
-            else:
-                scale = problem_scale(tuple(starts[j]), tuple(goals[j]), length, float(r_mins[j]))
-                results[j] = PlanningFailure(
-                    f"no CCC path of length {length!r} found (scale {scale:.3g} m) although reachable")
+    rows = np.flatnonzero(checked)
+    solved = solve_reachable(starts[rows], goals[rows], lengths[rows], r_mins[rows],
+                             ReachableIntervals(*(field[rows] for field in reach)), pieces[:, :, rows],
+                             chunk=PLAN_CHUNK)
+    for j, result in zip(rows.tolist(), solved):
+        results[j] = result  # type: ignore[assignment]
     return results  # type: ignore[return-value]
-
-
-def _contained_and_snapped(reach: ReachableIntervals, lengths: np.ndarray, r_mins: np.ndarray
-                           ) -> tuple[np.ndarray, np.ndarray]:
-    """Which lengths (metres) lie in their sets (:func:`ccc_planner.reachability.intervals_contain`, vectorised)
-    and the lengths snapped into them (:func:`ccc_planner.reachability.snap_length`): the operations of
-    :func:`~ccc_planner.batch.plan_batch`, so the same decisions and lengths."""
-    l_m, coincident = reach.l_m, reach.class_code == 0
-    with np.errstate(invalid="ignore"):  # l1, l2 are nan where there is no gap
-        upper = np.where(coincident, l_m, np.maximum(reach.l1, l_m))
-        two = reach.has_gap & (coincident | (upper < reach.l2))  # [l_m, upper] u [lower, inf), else [l_m, inf)
-    upper = np.where(two, upper, np.inf)
-    lower = np.where(coincident, TWO_PI * r_mins, reach.l2)
-    eps = ACCEPT_TOL * np.maximum(np.maximum(1.0, lengths), r_mins)  # as intervals_contain
-    inside = ((l_m - eps <= lengths) & (lengths <= upper + eps)) | (two & (lower - eps <= lengths))
-    first = np.minimum(np.maximum(lengths, l_m), upper)
-    second = np.maximum(lengths, lower)
-    use_second = two & (np.abs(second - lengths) < np.abs(first - lengths))
-    return inside, np.where(use_second, second, first)
 
 
 def plan_fleet(vehicles: Sequence[FleetVehicle | Mapping], earliest: float = 0.0, latest: float | None = None,

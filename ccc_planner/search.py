@@ -25,11 +25,13 @@ import numpy as np
 from .ccc import (
     FamilyGeometry,
     FamilyMember,
+    completed_member,
     consistency_error,
     curvature_limit_parameters,
     evaluate,
     jump_parameters,
     loop_flags,
+    member_arcs,
     member_lengths,
     middle_curvature,
     nearest_pole,
@@ -58,6 +60,12 @@ GRID_POINTS = 8
 
 
 FINE_GRID_POINTS = 768
+
+
+#: Lanes of the root-finding up to which the exact matches at interval ends ride along in it (solved from the
+#: start) instead of being evaluated on their own: below, a numpy call costs more than its elements (the members
+#: are the same either way).
+RIDE_ALONG_LANES = 1024
 
 
 #: Sub-brackets each sign change of l(k) - L is cut into before root-finding (hidden root pairs).
@@ -130,60 +138,80 @@ def _well_formed(m: FamilyMember, g: FamilyGeometry, ftol: np.ndarray) -> np.nda
 
 
 def _approach_pole(g: FamilyGeometry, pole, off_lo, off_hi, loop1, loop3, target, pole_at_hi):
-    """Offsets from the pole where l > target, moving the infinite end towards the pole."""
+    """Offsets from the pole where l > target, moving the infinite end towards the pole (each step only for the
+    brackets still searching)."""
     width = off_hi - off_lo
     best = np.full(off_lo.shape, np.nan)
     f_best = np.full(off_lo.shape, np.nan)
+    todo = None  # the brackets still searching (None: all of them)
     for exponent in range(1, 40):
-        d = width * 10.0 ** (-exponent)
-        off = np.where(pole_at_hi, off_hi - d, off_lo + d)
-        f = member_lengths(g, pole, loop1, loop3, off)[0] - target
-        take = np.isnan(f_best) & np.isfinite(f) & (f > 0)
-        best = np.where(take, off, best)
-        f_best = np.where(take, f, f_best)
-        if not np.isnan(f_best).any():
+        if todo is None:
+            d = width * 10.0 ** (-exponent)
+            off = np.where(pole_at_hi, off_hi - d, off_lo + d)
+            f = member_lengths(g, pole, loop1, loop3, off)[0] - target
+            take = np.isfinite(f) & (f > 0)
+            best, f_best = np.where(take, off, best), np.where(take, f, f_best)
+            todo = np.flatnonzero(~take)
+        else:
+            d = width[todo] * 10.0 ** (-exponent)
+            off = np.where(pole_at_hi[todo], off_hi[todo] - d, off_lo[todo] + d)
+            f = member_lengths(g.take(todo), pole[todo], loop1[todo], loop3[todo], off)[0] - target[todo]
+            take = np.isfinite(f) & (f > 0)
+            best[todo[take]], f_best[todo[take]] = off[take], f[take]
+            todo = todo[~take]
+        if todo.size == 0:
             break
     return best, f_best
 
 
 # hand-written, not scipy.optimize.elementwise.find_root: measurably faster here, and it takes the one-sided
 # lengths at the bracket ends (loop flags at k_a, k_b) as given, which find_root would evaluate again
-def _regula_falsi(g: FamilyGeometry, pole, a, b, fa, fb, loop1, loop3, target, ftol) -> tuple[np.ndarray, FamilyMember]:
+def _regula_falsi(g: FamilyGeometry, pole, a, b, fa, fb, loop1, loop3, target, ftol, solved: int = 0
+                  ) -> tuple[np.ndarray, FamilyMember]:
     """Vectorised regula falsi with the Anderson-Bjoerck weighting on offsets from ``pole``, bisecting
     when a secant step leaves the bracket and every 8th step.
 
     Returns the offsets and the members evaluated there (the last evaluation is at the returned offsets).
+    The first ``solved`` lanes are solved already (``a = b``: their offsets): they are only evaluated.
 
     A bracket that ends at the straight-line limit (offset 0) is searched in the signed square of the
     offset: the straight is a stationary point of l (l ~ l0 + c offset^2 there), where a secant in the
     offset itself creeps along the flat side (up to 13 steps instead of 3-4).
     """
     square = (a == 0.0) | (b == 0.0)
+    square[:solved] = False
     a, b = np.where(square, a * np.abs(a), a), np.where(square, b * np.abs(b), b)
+    any_square = bool(square.any())
     c = 0.5 * (a + b)
     done = np.zeros(a.shape, dtype=bool)
-    for it in range(200):
-        denom = fb - fa
-        with np.errstate(over="ignore", invalid="ignore"):  # a non-finite secant step is replaced by bisection
-            rf = np.where(denom != 0, (a * fb - b * fa) / np.where(denom != 0, denom, 1.0), 0.5 * (a + b))
-        bad = ~((rf > np.minimum(a, b)) & (rf < np.maximum(a, b))) | (it % 8 == 7)
-        c = np.where(done, c, np.where(bad, 0.5 * (a + b), rf))
-        offset = np.where(square, np.copysign(np.sqrt(np.abs(c)), c), c)
-        m = evaluate(g, pole, loop1, loop3, offset)
-        fc = m.length - target
-        collapsed = np.abs(b - a) <= np.maximum(TWO_ULPS * np.abs(c), BRACKET_FLOOR)
-        done = done | (np.abs(fc) <= ROOT_TOL_FRACTION * ftol) | collapsed
-        if done.all():
-            break
-        # the root lies between b and c: a <- b; else it stays in [a, c]: weight fa down (Anderson-Bjoerck)
-        cross = np.sign(fc) != np.sign(fb)
-        with np.errstate(divide="ignore", invalid="ignore"):
+    done[:solved] = True
+    root_tol = ROOT_TOL_FRACTION * ftol
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # a non-finite secant step: bisection
+        for it in range(200):
+            denom = fb - fa
+            nonzero = denom != 0
+            half = 0.5 * (a + b)
+            rf = np.where(nonzero, (a * fb - b * fa) / np.where(nonzero, denom, 1.0), half)
+            if it % 8 == 7:  # a bisection step
+                step = half
+            else:
+                step = np.where((rf > np.minimum(a, b)) & (rf < np.maximum(a, b)), rf, half)
+            c = np.where(done, c, step)
+            offset = np.where(square, np.copysign(np.sqrt(np.abs(c)), c), c) if any_square else c
+            k, arcs = member_arcs(g, pole, loop1, loop3, offset)  # the members are completed from the last arcs
+            fc = arcs.length - target
+            collapsed = np.abs(b - a) <= np.maximum(TWO_ULPS * np.abs(c), BRACKET_FLOOR)
+            done = done | (np.abs(fc) <= root_tol) | collapsed
+            if done.all():
+                break
+            # the root lies between b and c: a <- b; else it stays in [a, c]: weight fa down (Anderson-Bjoerck)
+            cross = np.sign(fc) != np.sign(fb)
             weight = 1.0 - fc / fb
-        weight = np.where(weight > 0.0, weight, 0.5)
-        live = ~done
-        a, fa = np.where(live & cross, b, a), np.where(live, np.where(cross, fb, fa * weight), fa)
-        b, fb = np.where(live, c, b), np.where(live, fc, fb)
-    return offset, m
+            weight = np.where(weight > 0.0, weight, 0.5)
+            live = ~done
+            a, fa = np.where(live & cross, b, a), np.where(live, np.where(cross, fb, fa * weight), fa)
+            b, fb = np.where(live, c, b), np.where(live, fc, fb)
+    return offset, completed_member(g, k, arcs)
 
 
 def _end_lengths(length, phi1, phi3, g: FamilyGeometry, loop1: np.ndarray, loop3: np.ndarray) -> np.ndarray:
@@ -232,10 +260,6 @@ class Solutions(NamedTuple):
     loop1: np.ndarray
     loop3: np.ndarray
 
-    @staticmethod
-    def concatenate(parts: list[Solutions]) -> Solutions:
-        return Solutions(*(np.concatenate([p[i] for p in parts]) for i in range(5)))
-
 
 def solve_families(g: FamilyGeometry, target: np.ndarray, r_min: np.ndarray, ftol: np.ndarray,
                     grid: int = GRID_POINTS, near_poles: bool = False) -> tuple[Solutions, FamilyMember]:
@@ -260,9 +284,12 @@ def solve_families(g: FamilyGeometry, target: np.ndarray, r_min: np.ndarray, fto
     f_hi = _end_lengths(length[:, 1:], phi1[:, 1:], phi3[:, 1:], gg, loop1, loop3) - tgt
     # exact matches at interval ends, one evaluation for both ends: every low end, then every high end
     end, row, col = np.nonzero(np.stack([np.abs(f_lo) <= tol, np.abs(f_hi) <= tol]) & ok)
-    found = [] if row.size == 0 else [  # (Solutions, FamilyMember) pairs
-        _keep_good(_take2(gg, (row,)), row, pole[row, col], np.stack([off_lo, off_hi])[end, row, col],
-                   loop1[row, col], loop3[row, col], target[row], r_min[row], ftol[row])]
+    # candidates (geometry, family, pole, offset, loop flags, target, r_min, ftol, members), checked together
+    candidates = []
+    if row.size:
+        sub, pe, oe, l1e, l3e = (_take2(gg, (row,)), pole[row, col], np.stack([off_lo, off_hi])[end, row, col],
+                                 loop1[row, col], loop3[row, col])
+        candidates.append((sub, row, pe, oe, l1e, l3e, target[row], r_min[row], ftol[row], None))  # evaluated below
     # poles: a straight middle running backwards makes l infinite at k = +-pi/2
     pole_hi = ok & np.isinf(f_hi) & np.isfinite(f_lo) & (f_lo < 0)
     pole_lo = ok & np.isinf(f_lo) & np.isfinite(f_hi) & (f_hi < 0)
@@ -280,25 +307,45 @@ def solve_families(g: FamilyGeometry, target: np.ndarray, r_min: np.ndarray, fto
         idx = np.nonzero(bracket)
         sub, pb, l1b, l3b, tb = _take2(gg, idx), pole[idx], loop1[idx], loop3[idx], tgt[idx[0], 0]
         row, a, b, fa, fb = _subdivide(sub, pb, off_lo[idx], off_hi[idx], f_lo[idx], f_hi[idx], l1b, l3b, tb)
-        sub = sub.take(row)
-        off, m = _regula_falsi(sub, pb[row], a, b, fa, fb, l1b[row], l3b[row], tb[row], tol[idx[0], 0][row])
-        fam = idx[0][row]
-        found.append(_keep_good(sub, fam, pb[row], off, l1b[row], l3b[row], tb[row], r_min[fam], ftol[fam], m))
-    found = [f for f in found if f is not None]
-    if not found:
+        sub, fam = sub.take(row), idx[0][row]
+        rf = [sub, fam, pb[row], a, b, fa, fb, l1b[row], l3b[row], tb[row], r_min[fam], ftol[fam], tol[idx[0], 0][row]]
+        solved = 0
+        if candidates and row.size + candidates[0][1].size <= RIDE_ALONG_LANES:
+            # the end matches ride along in the root-finding, solved from the start: one evaluation fewer
+            se, fe, pe, oe, l1e, l3e, te, re, tole, _ = candidates.pop()
+            solved, zero = fe.size, np.zeros(fe.size)
+            ends = [se, fe, pe, oe, oe, zero, zero, l1e, l3e, te, re, tole, tole]
+            rf = [FamilyGeometry.concatenate([se, sub])] + [np.concatenate([e, r]) for e, r in zip(ends[1:], rf[1:])]
+        sub, fam, pb_row, a, b, fa, fb, l1_row, l3_row, tb_row, r_row, ftol_row, tol_row = rf
+        off, m = _regula_falsi(sub, pb_row, a, b, fa, fb, l1_row, l3_row, tb_row, tol_row, solved)
+        candidates.append((sub, fam, pb_row, off, l1_row, l3_row, tb_row, r_row, ftol_row, m))
+    if len(candidates) > 1:  # the end matches did not ride along
+        sub, fe, pe, oe, l1e, l3e = candidates[0][:6]
+        candidates[0] = candidates[0][:9] + (evaluate(sub, pe, l1e, l3e, oe),)
+    found = None
+    if len(candidates) == 1:
+        found = _keep_good(*candidates[0])
+    elif candidates:  # one check of both: the same members, in the same order, as checking each
+        geometry = FamilyGeometry.concatenate([c[0] for c in candidates])
+        columns = [np.concatenate([c[i] for c in candidates]) for i in range(1, 9)]
+        members = FamilyMember(*(np.concatenate([_full(getattr(c[9], f), c[1].shape) for c in candidates])
+                                 for f in FamilyMember.__dataclass_fields__))
+        found = _keep_good(geometry, *columns, members)
+    if found is None:
         empty = Solutions(*(np.empty(0, dtype=d) for d in (int, float, float, bool, bool)))
         return empty, evaluate(g.take(empty.family), empty.pole, empty.loop1, empty.loop3, empty.offset)
-    if len(found) == 1:
-        return found[0]
-    fields = FamilyMember.__dataclass_fields__
-    members = FamilyMember(*(np.concatenate([getattr(m, f) for _, m in found]) for f in fields))
-    return Solutions.concatenate([s for s, _ in found]), members
+    return found
 
 
 def _at_mask(values: np.ndarray, mask: np.ndarray) -> np.ndarray:
     """``values`` (broadcast to the shape of ``mask`` if need be) where ``mask``."""
     values = np.asarray(values)
     return values[mask] if values.shape == mask.shape else np.broadcast_to(values, mask.shape)[mask]
+
+
+def _full(values: np.ndarray, shape: tuple) -> np.ndarray:
+    """``values`` broadcast to ``shape`` (itself when it has that shape)."""
+    return values if np.shape(values) == shape else np.broadcast_to(values, shape)
 
 
 def _broadcast_float(value, shape: tuple) -> np.ndarray:

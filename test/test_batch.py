@@ -18,15 +18,19 @@ from validator import assert_valid_path
 
 from ccc_planner import batch
 from ccc_planner.batch import plan_batch
+from ccc_planner.ccc import FamilyGeometry, FamilyMember, completed_member, evaluate, family_geometry, member_arcs
+from ccc_planner.choice import MemberChoice, build_choices
 from ccc_planner.errors import InvalidInputError, PlanningFailure, UnreachableLengthError
 from ccc_planner.geometry import Pose, Trajectory, coincident, coincident_np, identical_poses, identical_poses_np
 from ccc_planner.reachability import (
+    intervals_and_pieces_unchecked,
     intervals_contain,
     length_intervals,
     reachable_intervals,
     reachable_lengths,
     snap_length,
 )
+from ccc_planner.solver import with_desired_length
 
 
 def _requests() -> list[dict]:
@@ -123,7 +127,7 @@ def test_vectorised_length_checks_are_the_scalar_ones(kind, u):
     n = len(lengths)
     starts, goals, r_mins = np.array([start] * n, dtype=float), np.array([goal] * n, dtype=float), np.full(n, r)
     vec = reachable_intervals(starts, goals, r_mins)
-    inside, targets = batch._contained_and_snapped(vec, np.array(lengths), r_mins)
+    inside, targets = batch.contained_and_snapped(vec, np.array(lengths), r_mins)
     for j, length in enumerate(lengths):
         intervals = length_intervals(float(vec.l_m[j]), float(vec.l1[j]), float(vec.l2[j]), bool(vec.has_gap[j]),
                                      bool(vec.class_code[j] == 0), r)
@@ -157,3 +161,52 @@ def test_one_coincidence_decision_for_the_class_scalar_and_vectorised(kind, u):
     assert (reachable_lengths(start, goal, r).reachability_class == "coincident") == scalar_says
     if identical_poses(a, b, r):
         assert scalar_says
+
+
+@pytest.mark.parametrize("chunk", [1, 5, 256])
+def test_solve_reachable_from_computed_sets_is_plan_batch(chunk):
+    """batch.solve_reachable (what fleet.plan_reachable calls with sets it computed once) gives plan_batch's paths
+    and errors, object for object, whatever its chunks; its MemberChoices build into the same paths."""
+    requests = [r for r in _requests() if r.get("objective", "paper") == "paper" and not math.isnan(r["start"][2])]
+    starts, goals = (np.array([r[key] for r in requests], dtype=float) for key in ("start", "goal"))
+    lengths = np.array([r["length"] for r in requests], dtype=float)
+    r_mins = np.array([r.get("r_min", 1.0) for r in requests], dtype=float)
+    reach, pieces = intervals_and_pieces_unchecked(starts, goals, r_mins)
+    here = batch.solve_reachable(starts, goals, lengths, r_mins, reach, pieces, chunk=chunk)
+    kinds = {type(result).__name__ for result in here}
+    assert {"Trajectory", "UnreachableLengthError"} <= kinds
+    _assert_same(plan_batch(requests), here, requests)
+    chosen = batch.solve_reachable(starts, goals, lengths, r_mins, reach, pieces, build=False, chunk=chunk)
+    picks = [i for i, result in enumerate(chosen) if isinstance(result, MemberChoice)]
+    assert picks
+    built = build_choices(starts[picks], goals[picks], lengths[picks], r_mins[picks], [chosen[i] for i in picks])
+    _assert_same([here[i] for i in picks], [with_desired_length(p, float(lengths[i])) for p, i in zip(built, picks)],
+                 [requests[i] for i in picks])
+
+
+def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
+    a, b = np.asarray(a), np.asarray(b)
+    return a.shape == b.shape and a.dtype == b.dtype and a.tobytes() == b.tobytes()
+
+
+def test_the_search_steps_give_evaluate_and_take_bit_for_bit():
+    """The pieces the vectorised search is built from: member_arcs then completed_member is evaluate, and
+    FamilyGeometry.concatenate of taken families is taking them at once, bit for bit (with and without an
+    offset from the straight-line limits, through non-existent families and loop flags)."""
+    rng = np.random.default_rng(8)
+    n = 64
+    starts, goals = rng.uniform(-3, 3, (n, 3)), rng.uniform(-3, 3, (n, 3))
+    goals[:4] = starts[:4]  # coincident poses: families that do not exist
+    r1, r3 = rng.choice([-1.0, 1.0, 0.5], n), rng.choice([-1.0, 1.0, -2.0], n)
+    g = family_geometry(starts, goals, r1, r3)
+    pole = rng.choice([-math.pi / 2, math.pi / 2, 1.5 * math.pi], n)
+    loop1, loop3 = rng.random(n) < 0.5, rng.random(n) < 0.5
+    for k, offset in ((rng.uniform(-math.pi / 2, 1.5 * math.pi, n), None), (pole, rng.uniform(-0.4, 0.4, n))):
+        expected = evaluate(g, k, loop1, loop3, offset)
+        got = completed_member(g, *member_arcs(g, k, loop1, loop3, offset))
+        for name in FamilyMember.__dataclass_fields__:
+            assert _same_bits(getattr(got, name), getattr(expected, name)), name
+    first, second = rng.integers(0, n, 10), rng.integers(0, n, 7)
+    joined, taken = FamilyGeometry.concatenate([g.take(first), g.take(second)]), g.take(np.r_[first, second])
+    for name in FamilyGeometry.__dataclass_fields__:
+        assert _same_bits(getattr(joined, name), getattr(taken, name)), name

@@ -91,7 +91,7 @@ def test_the_sets_are_computed_once_and_the_paths_searched_together(monkeypatch)
     """plan_fleet computes the fleet's reachable sets once (vectorised) and searches every path in one vectorised
     search from them: no plan() per vehicle, no second reachability, no plan_batch without a cluster."""
     calls = {"sets": 0, "search": 0}
-    sets, search = fleet_module.intervals_and_pieces_unchecked, fleet_module.choose_paths
+    sets, search = fleet_module.intervals_and_pieces_unchecked, batch.choose_paths
 
     def counted(name, fn):
         def wrapper(*args, **kwargs):
@@ -100,7 +100,7 @@ def test_the_sets_are_computed_once_and_the_paths_searched_together(monkeypatch)
         return wrapper
 
     monkeypatch.setattr(fleet_module, "intervals_and_pieces_unchecked", counted("sets", sets))
-    monkeypatch.setattr(fleet_module, "choose_paths", counted("search", search))
+    monkeypatch.setattr(batch, "choose_paths", counted("search", search))  # via batch.solve_reachable
     monkeypatch.setattr(fleet_module, "plan", None)  # a call would raise TypeError
     monkeypatch.setattr(batch, "plan_batch", None)
     fleet = random_fleet(np.random.default_rng(5), size=10, kinds=("random", "oc_gap", "coincident"))
