@@ -236,6 +236,7 @@ def run(quick: bool = False, n_requests: int | None = None) -> dict[str, Any]:
         finally:
             out["node_exit"] = node.stop()
     out["arrival"] = run_arrival(quick)
+    out["arrive_memory"] = run_arrive_memory(quick)
     return out
 
 
@@ -332,6 +333,83 @@ def run_arrival(quick: bool = False) -> dict[str, Any]:
     return out
 
 
+#: ``run_arrive_memory``: goals sent (a third each: arriving at once, cancelled, preempting then cancelled) and warm-up.
+MEMORY_GOALS, MEMORY_WARMUP = 300, 60
+
+
+def run_arrive_memory(quick: bool = False) -> dict[str, Any]:
+    """The node's RSS over many ``~/arrive`` goals (issue 13: "100 sequential goals, 10 preemptions, 10 cancels,
+    all answered, node alive, memory flat"): odometry at START at 50 Hz; goals in turn (1) at START with 1 s to go
+    (the empty path: arrived at once), (2) at ARRIVAL_GOAL, cancelled once accepted, (3) at ARRIVAL_GOAL, preempted
+    by another that is then cancelled. RSS after MEMORY_WARMUP goals and after all; every result counted."""
+    from builtin_interfaces.msg import Duration
+    from ccc_planner_msgs.action import Arrive
+    from nav_msgs.msg import Odometry
+    from rclpy.action import ActionClient
+    from rclpy.qos import QoSProfile
+    from ros_helpers import RosEnv, pose_msg, unique_namespace, wait_for
+
+    goals = 60 if quick else MEMORY_GOALS
+    warmup = min(MEMORY_WARMUP, goals // 3)
+    out: dict[str, Any] = {"goals": goals, "warmup": warmup}
+    with RosEnv("bench_arrive_memory") as env:
+        ns = unique_namespace("bench_mem")
+        node = NodeProcess(ns, env.domain_id)
+        odom_pub = env.publisher(Odometry, f"{ns}/odom", QoSProfile(depth=10))
+        client = ActionClient(env.probe, Arrive, f"{ns}/ccc_planner/arrive")
+        stop = threading.Event()
+        odom = Odometry()
+        odom.header.frame_id = "map"
+        odom.pose.pose = pose_msg(*START).pose
+
+        def publish_odometry() -> None:
+            while not stop.is_set():
+                now = time.time_ns()
+                odom.header.stamp.sec, odom.header.stamp.nanosec = now // 1_000_000_000, now % 1_000_000_000
+                odom_pub.publish(odom)
+                time.sleep(0.02)
+
+        def send(goal: tuple, seconds: int) -> Any:
+            future = client.send_goal_async(Arrive.Goal(goal=pose_msg(*goal), time_to_arrive=Duration(sec=seconds)))
+            assert wait_for(future.done, 10.0) and future.result().accepted, node.log_text()
+            return future.result()
+
+        def finished(handle: Any) -> int:
+            result = handle.get_result_async()
+            assert wait_for(result.done, 10.0), "no result:\n" + node.log_text()
+            return result.result().result.error_code
+
+        publisher = threading.Thread(target=publish_odometry, daemon=True)
+        codes: list[int] = []
+        try:
+            assert client.wait_for_server(timeout_sec=30.0), "no ~/arrive server:\n" + node.log_text()
+            publisher.start()
+            time.sleep(0.5)
+            for i in range(goals):
+                if i == warmup:
+                    out["rss_after_warmup_mb"] = node.rss_bytes() / 2**20
+                if i % 3 == 0:
+                    codes.append(finished(send(START, 1)))
+                    continue
+                handle = send(ARRIVAL_GOAL, 60)
+                if i % 3 == 2:
+                    replaced, handle = handle, send(ARRIVAL_GOAL, 50)
+                    codes.append(finished(replaced))
+                cancel = handle.cancel_goal_async()
+                assert wait_for(cancel.done, 10.0)
+                codes.append(finished(handle))
+            time.sleep(0.5)
+            out["rss_after_mb"] = node.rss_bytes() / 2**20
+            out["growth_mb"] = out["rss_after_mb"] - out["rss_after_warmup_mb"]
+            out["results"] = {str(code): codes.count(code) for code in sorted(set(codes))}
+            out["answered"], out["node_alive"] = len(codes), node.alive()
+        finally:
+            stop.set()
+            env.run_in_executor(client.destroy)
+            out["node_exit"] = node.stop()
+    return out
+
+
 if __name__ == "__main__":
     # keep the caller's choice of rosidl's Python field checks; unset means the ROS default (off), which
     # test/ros_helpers.py would otherwise turn on for this process and the node it starts
@@ -340,7 +418,11 @@ if __name__ == "__main__":
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--requests", type=int, default=None)
     ap.add_argument("--arrival", action="store_true", help="only the ~/arrive rows (replan latency, feedback rate)")
+    ap.add_argument("--arrive-memory", action="store_true", help="only the node's RSS over many ~/arrive goals")
     a = ap.parse_args()
-    results = run_arrival(a.quick) if a.arrival else run(a.quick, a.requests)
+    if a.arrive_memory:
+        results = run_arrive_memory(a.quick)
+    else:
+        results = run_arrival(a.quick) if a.arrival else run(a.quick, a.requests)
     print(json.dumps(results, indent=1, default=lambda o: None if isinstance(o, float)
                      and not math.isfinite(o) else str(o)))

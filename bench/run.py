@@ -125,7 +125,15 @@ def node_rows(node: dict[str, Any], checked: dict[str, Any] | None = None) -> li
     mem = node["memory"]
     rows.append(_row(f"node RSS growth over {mem['requests']} requests", "< 5", mem["growth_mb"], "MB",
                      mem["growth_mb"] < 5.0, f"{mem['rss_before_mb']:.1f} -> {mem['rss_after_mb']:.1f} MB"))
-    return rows + arrival_rows(node.get("arrival", {}))
+    rows += arrival_rows(node.get("arrival", {}))
+    memory = node.get("arrive_memory", {})
+    if "growth_mb" in memory:
+        rows.append(_row(f"node RSS growth over {memory['goals']} ~/arrive goals", "< 5", memory["growth_mb"], "MB",
+                         memory["growth_mb"] < 5.0 and memory["node_alive"],
+                         f"after {memory['warmup']} warm-up goals: {memory['rss_after_warmup_mb']:.1f} -> "
+                         f"{memory['rss_after_mb']:.1f} MB; {memory['answered']} results {memory['results']} "
+                         "(0 NONE, 8 CANCELED, 9 PREEMPTED)"))
+    return rows
 
 
 def arrival_rows(arrival: dict[str, Any]) -> list[dict]:

@@ -171,6 +171,24 @@ def vehicle(ros):
     v.close()
 
 
+def test_a_duration_under_sim_time_before_the_first_clock_counts_from_the_odometry(ros: RosEnv) -> None:
+    """use_sim_time and no /clock yet (the node's clock reads 0), odometry stamped 50 s: a goal with time_to_arrive
+    9 s is due at 59 s (was refused: "needs a running clock", seen in a colcon workspace run of ccc-mission)."""
+    v = Vehicle(ros, use_sim_time=True, odometry_timeout=2.0)
+    try:
+        assert v.node.get_clock().now().nanoseconds == 0
+        v.at(START, 50 * NS)
+        v.wait_odometry()
+        handle = v.send(time_to_arrive=9.0)
+        v.drive(1, every=1)
+        status, result = v.result(handle)
+        assert status == GoalStatus.STATUS_SUCCEEDED and result.error_code == R.NONE, result.error_msg
+        assert stamp_ns(result.arrival_time) == pytest.approx(59 * NS, abs=1e6) and abs(result.arrival_error) < 1e-3
+        assert v.plans()[0].length == pytest.approx(9.0, abs=1e-9)
+    finally:
+        v.close()
+
+
 def test_a_goal_arrives_on_time(vehicle: Vehicle) -> None:
     vehicle.at(START)
     vehicle.wait_odometry()

@@ -12,7 +12,12 @@ A goal is accepted while the node is active (rejected while inactive, as Nav2's 
   controller's give-up time passed first (``arrival_grace_time`` after the later of the deadline and the arrival
   predicted then; also when odometry stopped coming), ABORTED with
   PREEMPTED when a new goal (or an ``arrival_deadline`` in odometry mode) replaced it, CANCELED (error_code
-  CANCELED, an empty Path published) on a cancel request, ABORTED with UNKNOWN when the node is deactivated.
+  CANCELED, an empty Path published) on a cancel request, ABORTED with UNKNOWN when the node is deactivated
+  (cleanup and shutdown deactivate first; the server then lives on ``RETIRE_DELAY`` s, rejecting goals, so
+  that this result reaches the client).
+
+Odometry the node refuses (a non-finite pose, a bad quaternion, a stamp before the last one: logged, counted,
+on /diagnostics) is not seen here: one bad message does not end the goal.
 
 While a goal is followed its status is EXECUTING and no callback waits for it: rclpy's executors would
 busy-poll a coroutine awaiting the outcome, so :class:`DeferredActionServer` runs the execute step only
@@ -32,20 +37,29 @@ from geometry_msgs.msg import PoseStamped
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
 from rclpy.clock import Clock, ClockType
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from ccc_planner.arrival import ArrivalStatus, Outcome
 from ccc_planner.errors import InvalidInputError
 from ccc_planner.geometry import wrap_to_pi
 from ccc_planner.ros import convert
 from ccc_planner.ros.following import ArrivalFollower
-from ccc_planner.ros.planning import PLANNING_ERRORS, stamp_ns, time_msg
+from ccc_planner.ros.planning import MAX_STAMP_SECONDS, PLANNING_ERRORS, checked_time_ns, stamp_ns, time_msg
 
 if TYPE_CHECKING:
     from ccc_planner.ros.node import CCCPlannerNode
 
 ACTION_NAME = "~/arrive"
+#: QoS of the action's goal, cancel and result services: rclpy's default (keep the last 10 requests) drops, unanswered,
+#: the goals of five clients that send ten each at once; these requests are small and answered at once.
+ACTION_SERVICE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                                durability=DurabilityPolicy.VOLATILE)
 #: Period (s, node clock) of the check for a goal whose odometry stopped after the deadline plus grace time.
 WATCHDOG_PERIOD = 1.0
+#: Steady-clock seconds the action server outlives a cleanup (or shutdown), rejecting goals: the result of the goal
+#: the transition ended goes out in the executor's next turns, and a server destroyed at once dropped it (a client
+#: waiting for it never heard back). The next configure, or destroying the node, ends it sooner.
+RETIRE_DELAY = 1.0
 Result = Arrive.Result
 
 
@@ -110,25 +124,51 @@ class ArriveAction:
         self.server: DeferredActionServer | None = None
         self.mission: Mission | None = None
         self._watchdog = None
+        self._retired: DeferredActionServer | None = None  # cleaned up, still sending the results it owes
+        self._retire_timer = None
 
     def create(self) -> None:
         node = self._node
-        self.server = DeferredActionServer(
+        self.destroy_retired()  # (one server of the name at a time)
+
+        def on_goal(goal: Any) -> GoalResponse:
+            if self.server is not server:  # a retired server takes no goals
+                return GoalResponse.REJECT
+            return self._on_goal_request(goal)
+
+        self.server = server = DeferredActionServer(
             node, Arrive, ACTION_NAME, execute_callback=self._never_called,
-            goal_callback=node.guard.guarded(self._on_goal_request),  # (an error: None, a rejection)
+            goal_callback=node.guard.guarded(on_goal),  # (an error: None, a rejection)
             handle_accepted_callback=node.guard.guarded(self._on_accepted),
             cancel_callback=node.guard.guarded(self._on_cancel),
+            goal_service_qos_profile=ACTION_SERVICE_QOS, cancel_service_qos_profile=ACTION_SERVICE_QOS,
+            result_service_qos_profile=ACTION_SERVICE_QOS,
         )
         self._watchdog = node.create_timer(WATCHDOG_PERIOD, node.guard.guarded(self._check_stalled))
 
     def destroy(self) -> None:
+        """End the goal under way; the server is destroyed ``RETIRE_DELAY`` s later (its results go out first)."""
         self.deactivate()
         if self._watchdog is not None:
             self._node.destroy_timer(self._watchdog)
             self._watchdog = None
         if self.server is not None:
-            self.server.destroy()
-            self.server = None
+            self.destroy_retired()
+            self._retired, self.server = self.server, None
+            if not self._node.context.ok():  # (a signal stopped the process: no result goes out any more)
+                self.destroy_retired()
+                return
+            self._retire_timer = self._node.create_timer(RETIRE_DELAY, self._node.guard.guarded(self.destroy_retired),
+                                                         clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def destroy_retired(self) -> None:
+        """Destroy the server of the last cleanup now (on configure and when the node is destroyed)."""
+        if self._retire_timer is not None:
+            self._node.destroy_timer(self._retire_timer)
+            self._retire_timer = None
+        if self._retired is not None:
+            self._retired.destroy()
+            self._retired = None
 
     def deactivate(self) -> None:
         """End the goal under way (ABORTED, UNKNOWN): an inactive node follows nothing."""
@@ -185,16 +225,24 @@ class ArriveAction:
         mission.waiting = follower
 
     def _deadline_ns(self, request: Any) -> int:
-        if stamp_ns(request.deadline) != 0:
-            return stamp_ns(request.deadline)
-        duration_ns = int(request.time_to_arrive.sec) * 1_000_000_000 + int(request.time_to_arrive.nanosec)
+        deadline_ns = checked_time_ns(request.deadline, "deadline")
+        if deadline_ns != 0:
+            return deadline_ns
+        duration_ns = checked_time_ns(request.time_to_arrive, "time_to_arrive")
         if duration_ns <= 0:
             raise InvalidInputError("time_to_arrive", duration_ns / 1e9,
                                     "must be > 0 s when the deadline is zero (give a deadline or a duration)")
         now = self._node.now_ns()
+        odometry = self._node.latest_odometry
+        if now == 0 and odometry is not None:  # sim time before this node's first /clock: the odometry's time
+            now = stamp_ns(odometry.header.stamp)
         if now == 0:
             raise InvalidInputError("time_to_arrive", duration_ns / 1e9,
-                                    "needs a running clock (it reads 0: no /clock yet); give an absolute deadline")
+                                    "needs a running clock (it reads 0: no /clock yet, and no stamped odometry); "
+                                    "give an absolute deadline")
+        if now + duration_ns >= (MAX_STAMP_SECONDS + 1) * 1_000_000_000:
+            raise InvalidInputError("time_to_arrive", duration_ns / 1e9, f"puts the deadline after the last time "
+                                    f"builtin_interfaces/Time holds ({MAX_STAMP_SECONDS} s); now is {now / 1e9:.9g} s")
         return now + duration_ns
 
     def _start(self, mission: Mission, follower: ArrivalFollower, odom: PoseStamped) -> None:
@@ -286,6 +334,8 @@ class ArriveAction:
         status = mission.follower.last_status if mission.follower is not None else None
         if status is None and mission.follower is not None:
             status = self._status_now(mission)
+        if not self._node.context.ok():  # a signal stopped the process: no client can hear of it any more
+            return
         if code in (Result.NONE, Result.CANCELED):  # (rclpy: one severity per logging call site)
             self._node.get_logger().info(f"~/arrive: {message}")
         else:
@@ -315,4 +365,4 @@ class ArriveAction:
             self.server.conclude(handle, succeeded, result_of(code, message, deadline_ns, status))
 
 
-__all__ = ["ACTION_NAME", "ArriveAction", "DeferredActionServer"]
+__all__ = ["ACTION_NAME", "ACTION_SERVICE_QOS", "ArriveAction", "DeferredActionServer"]

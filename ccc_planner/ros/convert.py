@@ -39,6 +39,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from ccc_planner.errors import InvalidInputError, UnreachableLengthError
 from ccc_planner.fleet import InfeasibleArrivalError
 from ccc_planner.geometry import Pose, Segment, Trajectory
+from ccc_planner.tolerances import ACCEPT_TOL
 
 if TYPE_CHECKING:
     from ccc_planner.sampling import Samples
@@ -272,16 +273,30 @@ def trajectory_from_msg(msg: CCCTrajectory, name: str) -> Trajectory | None:
     """The core Trajectory a CCCTrajectory describes (its segments); ``None`` if it has none (no path).
 
     Raises:
-        InvalidInputError: a non-finite number in a segment, or a segment whose length is negative.
+        InvalidInputError: a non-finite number in a segment (named by its field), a segment whose length is
+            negative, or one that does not start where the one before ends (within ``ACCEPT_TOL`` x max(1, the
+            coordinates)).
     """
     if not msg.segments:
         return None
     segments = []
     for i, seg in enumerate(msg.segments):
+        fields = ("signed_radius", "center.x", "center.y", "start_x", "start_y", "start_heading", "end_x", "end_y",
+                  "end_heading", "angle", "length")
         numbers = (seg.signed_radius, seg.center.x, seg.center.y, seg.start_x, seg.start_y, seg.start_heading,
                    seg.end_x, seg.end_y, seg.end_heading, seg.angle, seg.length)
-        if not all(_finite(v) for v in numbers) or seg.length < 0.0:
-            raise InvalidInputError(f"{name}.segments[{i}]", seg, "needs finite numbers and a length >= 0")
+        for field, v in zip(fields, numbers, strict=True):
+            if not _finite(v):
+                raise InvalidInputError(f"{name}.segments[{i}].{field}", v, "must be finite")
+        if seg.length < 0.0:
+            raise InvalidInputError(f"{name}.segments[{i}].length", seg.length, "must be >= 0")
+        if segments:
+            end = segments[-1].end
+            gap = math.hypot(seg.start_x - end.x, seg.start_y - end.y)
+            if gap > ACCEPT_TOL * max(1.0, abs(end.x), abs(end.y)):
+                raise InvalidInputError(f"{name}.segments[{i}].start_x/start_y", (seg.start_x, seg.start_y),
+                                        f"must be where segment {i - 1} ends, ({end.x!r}, {end.y!r}): "
+                                        f"the segments do not join ({gap:.3g} m apart)")
         straight = seg.signed_radius == 0.0
         segments.append(Segment(
             None if straight else float(seg.signed_radius), None if straight else (seg.center.x, seg.center.y),

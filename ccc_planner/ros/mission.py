@@ -42,19 +42,22 @@ from ccc_planner_msgs.action import Arrive
 from ccc_planner_msgs.msg import CCCTrajectory
 from nav_msgs.msg import Odometry, Path
 from rclpy.action import ActionClient
+from rclpy.exceptions import NameValidationException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.expand_topic_name import expand_topic_name
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
+from rclpy.validate_full_topic_name import validate_full_topic_name
 
 from ccc_planner.cli import EXIT_FAILURE, EXIT_INTERRUPTED, EXIT_INVALID, EXIT_OK, EXIT_UNREACHABLE
 from ccc_planner.errors import InvalidInputError
 from ccc_planner.geometry import Pose, wrap_to_pi
 from ccc_planner.ros import convert
 from ccc_planner.ros.feed import EXIT_NO_NODE, OUTPUT_QOS, NoNodeError, absolute_namespace, pose_stamped
-from ccc_planner.ros.planning import stamp_ns, time_msg
+from ccc_planner.ros.planning import MAX_STAMP_SECONDS, stamp_ns, time_msg
 from ccc_planner.tracking import NS_PER_S
 
 #: The planner node's name (its action is ``<namespace>/ccc_planner/arrive``).
@@ -244,6 +247,9 @@ class MissionClient:
             self.executor.spin_once(timeout_sec=SPIN_STEP)
         now = self.now_ns()
         deadline_ns = None if relative else now + round(time_to_arrive * NS_PER_S)
+        if deadline_ns is not None and deadline_ns >= (MAX_STAMP_SECONDS + 1) * NS_PER_S:
+            raise InvalidInputError("--time-to-arrive", time_to_arrive, f"puts the deadline after the last time "
+                                    f"builtin_interfaces/Time holds ({MAX_STAMP_SECONDS} s); now is {now / 1e9:.9g} s")
         request = Arrive.Goal(goal=pose_stamped(goal, frame), objective=objective)
         if relative:
             request.time_to_arrive = duration_msg(time_to_arrive)
@@ -536,6 +542,9 @@ def parse_args(argv: Sequence[str]) -> argparse.Namespace:
         value = getattr(args, name)
         if not (math.isfinite(value) and value > 0):
             parser.error(f"--{name.replace('_', '-')} must be a positive number of seconds, got {value}")
+    if args.time_to_arrive > MAX_STAMP_SECONDS:
+        parser.error(f"--time-to-arrive must be at most {MAX_STAMP_SECONDS} s (builtin_interfaces/Duration), got "
+                     f"{args.time_to_arrive}")
     if not all(math.isfinite(v) for v in args.goal):
         parser.error(f"--goal must be three finite numbers, got {args.goal}")
     return args
@@ -550,6 +559,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     node = client = None
     try:
         node = rclpy.create_node("ccc_mission", namespace=absolute_namespace(args.namespace))
+        try:  # (checked first: rcl warns about a half-made ActionClient of a bad name)
+            validate_full_topic_name(expand_topic_name(f"{args.planner}/arrive", node.get_name(),
+                                                       node.get_namespace()))
+        except (ValueError, NameValidationException) as exc:
+            raise InvalidInputError("--planner", args.planner, f"is not a valid node name: {exc}") from None
         client = MissionClient(node, args.planner)
         record = client.run(Pose(*args.goal), args.frame, args.time_to_arrive, objective=args.objective,
                             relative=args.relative, timeout=args.timeout)
@@ -566,6 +580,9 @@ def main(argv: Sequence[str] | None = None) -> int:
               f"in namespace {node.get_namespace()!r} with ROS_DOMAIN_ID={domain} (and all with use_sim_time:=true "
               "under sim time)?", file=sys.stderr)
         return EXIT_NO_NODE
+    except InvalidInputError as exc:
+        print(f"ccc-mission: {exc}", file=sys.stderr)
+        return EXIT_INVALID
     except (KeyboardInterrupt, ExternalShutdownException):
         return EXIT_INTERRUPTED
     finally:

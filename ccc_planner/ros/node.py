@@ -11,7 +11,9 @@ at start-up, so ``ros2 run`` plans at once.
 Inputs (relative topics, reliable, volatile, depth 10): ``start_pose`` / ``initialpose``, ``goal_pose``,
 ``desired_length`` (std_msgs/Float64, m), ``desired_arrival_time`` (std_msgs/Float64, s after the
 departure), ``arrival_deadline`` (builtin_interfaces/Time, absolute); ``odom`` (nav_msgs/Odometry, best
-effort): the start with ``start_source`` ``odometry``, and what ``~/arrive`` follows (see ``topic_planner``).
+effort): the start with ``start_source`` ``odometry``, and what ``~/arrive`` follows (see ``topic_planner``); an
+odometry with a non-finite pose or a bad quaternion, or (while following) stamped before the last one, is
+refused: dropped, counted (``refused_odometry``), logged and on /diagnostics at most once a second.
 Outputs (see ``outputs``): ``path``, ``changeover_markers``, ``trajectory``, ``/diagnostics`` (on every change
 and every ``DIAGNOSTIC_PERIOD`` s). Services ``~/compute_path``, ``~/get_reachable_lengths``, ``~/plan_fleet``
 (worker threads under ``runtime.GuardedExecutor``); action ``~/arrive`` (see ``arrive_action``).
@@ -24,8 +26,10 @@ topic-driven planning waits for the clock and a service call is answered with UN
 
 from __future__ import annotations
 
+import math
 import signal
 import sys
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -79,6 +83,9 @@ NODE_NAME = "ccc_planner"
 DIAGNOSTIC_PERIOD = 1.0
 #: Steady-clock period (s) and count of the checks for another node of the same name (after discovery).
 NAME_CHECK_PERIOD, NAME_CHECKS = 1.0, 5
+#: Steady-clock seconds between two refused odometry messages logged and reported (a bad publisher at 1 kHz
+#: must not flood the log and /diagnostics); the others are only counted (``refused_odometry``).
+ODOMETRY_REFUSAL_PERIOD = 1.0
 #: Seconds main() waits for running callbacks to finish after SIGINT/SIGTERM.
 STOP_TIMEOUT = 5.0
 SUCCESS, FAILURE = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE
@@ -101,6 +108,9 @@ class CCCPlannerNode(LifecycleNode):
         self._config = self._read_config()
         self.active = False
         self.latest_odometry: PoseStamped | None = None
+        self._latest_odometry_ns = 0  # when latest_odometry was taken (time_of), ns
+        self.refused_odometry = 0  # odometry messages refused so far (a bad pose, a stamp going back)
+        self._refusal_reported = -math.inf  # steady-clock s of the last refusal logged and reported
         self.outputs = Outputs(self)
         self.topics = TopicPlanner(self)
         self.arrive = ArriveAction(self)
@@ -251,6 +261,7 @@ class CCCPlannerNode(LifecycleNode):
         server nor its state machine with the node: their topics (``~/arrive/_action/*``, ``~/transition_event``)
         stayed in the graph until the context ended."""
         self._destroy_entities()
+        self.arrive.destroy_retired()
         super().destroy_node()
         self._state_machine.destroy_when_not_in_use()  # rclpy keeps it private; there is no public way
 
@@ -262,7 +273,7 @@ class CCCPlannerNode(LifecycleNode):
         self._entities = []
         self.outputs.destroy()
         self.topics.reset()
-        self.latest_odometry = None
+        self.latest_odometry, self._latest_odometry_ns = None, 0
 
     # ----------------------------------------------------------------- shared by the parts of the node
 
@@ -308,7 +319,16 @@ class CCCPlannerNode(LifecycleNode):
 
     def _on_odometry(self, msg: Odometry) -> None:
         odom = odometry_pose(msg)
-        self.latest_odometry = odom
+        odom_ns = self.time_of(odom)
+        try:
+            convert.pose_from_msg(odom.pose, "odom.pose.pose")
+            if self._following is not None and self.latest_odometry is not None and odom_ns < self._latest_odometry_ns:
+                raise InvalidInputError("odom.header.stamp", odom_ns / 1e9, "is earlier than the last odometry's "
+                                        f"{self._latest_odometry_ns / 1e9:.9f} s (reordered or from another clock)")
+        except InvalidInputError as exc:
+            self._refuse_odometry(exc)
+            return
+        self.latest_odometry, self._latest_odometry_ns = odom, odom_ns
         if not self.active:
             return
         if self.topics.follower is not None:
@@ -318,6 +338,19 @@ class CCCPlannerNode(LifecycleNode):
                 self.topics.on_follow_error(exc)
         self.topics.on_odometry(odom)
         self.arrive.on_odometry(odom)
+
+    def _refuse_odometry(self, exc: InvalidInputError) -> None:
+        """One odometry message is not the vehicle's pose: dropped (the goal or following under way goes on),
+        counted, and logged and reported at most once per ``ODOMETRY_REFUSAL_PERIOD``."""
+        self.refused_odometry += 1
+        now = time.monotonic()
+        if now - self._refusal_reported < ODOMETRY_REFUSAL_PERIOD:
+            return
+        self._refusal_reported = now
+        text = f"refused an odometry on {self.odometry_topic}: {convert.error_text(exc)}"
+        self.get_logger().warning(f"{text} ({self.refused_odometry} refused so far)")
+        if self.active:
+            self.set_status(DiagnosticStatus.WARN, text, {"last_error": text})
 
 
 def main(args: list[str] | None = None) -> int:

@@ -70,6 +70,17 @@ def stamp_ns(stamp: TimeMsg) -> int:
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
+def checked_time_ns(stamp: TimeMsg, name: str) -> int:
+    """A builtin_interfaces Time or Duration as integer nanoseconds, refusing a non-normalised one.
+
+    Raises:
+        InvalidInputError: ``nanosec`` >= 1e9 (named ``name.nanosec``; it would shift the time silently).
+    """
+    if not 0 <= int(stamp.nanosec) < 1_000_000_000:
+        raise InvalidInputError(f"{name}.nanosec", int(stamp.nanosec), "must be < 1000000000 (a normalised time)")
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
 def time_msg(ns: int) -> TimeMsg:
     """builtin_interfaces/Time of integer nanoseconds."""
     return TimeMsg(sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
@@ -177,6 +188,10 @@ def scheduled_outputs(traj: Trajectory, frame: str, start_ns: int, stamp: TimeMs
     """The output messages of a path the vehicle starts at ``start_ns`` (ns of ROS time): each Path pose
     stamped with the time it is due, ``start_ns`` + s / ``speed``; the header stamped ``stamp``."""
     seconds = max(float(traj.length), 0.0) / cfg.speed
+    arrival_s = start_ns / 1e9 + seconds
+    if arrival_s >= MAX_STAMP_SECONDS + 1:
+        raise InvalidInputError("the plan's arrival time", arrival_s, f"must fit builtin_interfaces/Time (at most "
+                                f"{MAX_STAMP_SECONDS} s): give an earlier deadline")
     result = PlanResult(traj, frame, (), Target("time", seconds), time_msg(start_ns))
     return plan_outputs(result, stamp, cfg, serialized)
 
@@ -188,6 +203,10 @@ def fill_compute_path(
     target = Target("length", request.desired_length)
     reference = convert.trajectory_from_msg(request.reference, "reference")
     result = plan_request(request.start, request.goal, target, cfg, request.objective or cfg.objective, reference)
+    reference_frame = request.reference.header.frame_id
+    if reference is not None and reference_frame and reference_frame != result.frame:
+        raise convert.FrameMismatchError("reference.header.frame_id", reference_frame,
+                                         f"start and goal are in frame {result.frame!r}; transforming is not supported")
     header = Header(frame_id=result.frame, stamp=stamp)
     response.path, _, _ = path_message(result, header, cfg)
     response.trajectory = convert.trajectory_to_msg(result.trajectory, header)

@@ -28,7 +28,14 @@ from ccc_planner.ros import convert
 from ccc_planner.ros.diagnostics import failure_values, plan_report
 from ccc_planner.ros.following import ArrivalFollower
 from ccc_planner.ros.parameters import Config
-from ccc_planner.ros.planning import PLANNING_ERRORS, Target, plan_outputs, plan_request, stamp_ns
+from ccc_planner.ros.planning import (
+    PLANNING_ERRORS,
+    Target,
+    checked_time_ns,
+    plan_outputs,
+    plan_request,
+    stamp_ns,
+)
 
 if TYPE_CHECKING:
     from ccc_planner.arrival import ArrivalStatus
@@ -77,7 +84,15 @@ class TopicPlanner:
         self.replan()
 
     def on_deadline(self, msg: TimeMsg) -> None:
-        self.target = Target("deadline", stamp_ns(msg))
+        """A new deadline; a non-normalised one is refused (logged, reported), the inputs stay as they were."""
+        try:
+            deadline_ns = checked_time_ns(msg, "arrival_deadline")
+        except InvalidInputError as exc:
+            text = convert.error_text(exc)
+            self._node.get_logger().warning(f"refused: {text}")
+            self._node.set_status(DiagnosticStatus.WARN, text, {"last_error": text})
+            return
+        self.target = Target("deadline", deadline_ns)
         self.replan()
 
     def on_odometry(self, odom: PoseStamped) -> None:
@@ -162,8 +177,10 @@ class TopicPlanner:
             self.follower = None
 
     def on_follow_error(self, exc: Exception) -> None:
-        """An odometry the follower refused (e.g. another frame): logged, following stops."""
-        self._node.get_logger().warning(f"arrival_deadline: stopped following: {convert.error_text(exc)}")
+        """An odometry the follower refused (e.g. another frame): logged and reported, following stops."""
+        text = f"arrival_deadline: stopped following: {convert.error_text(exc)}"
+        self._node.get_logger().warning(text)
+        self._node.set_status(DiagnosticStatus.WARN, text, {"last_error": convert.error_text(exc)})
         self.stop_following()
 
     def stop_following(self) -> None:
