@@ -11,9 +11,8 @@ at start-up, so ``ros2 run`` plans at once.
 Inputs (relative topics, reliable, volatile, depth 10): ``start_pose`` / ``initialpose``, ``goal_pose``,
 ``desired_length`` (std_msgs/Float64, m), ``desired_arrival_time`` (std_msgs/Float64, s after the
 departure), ``arrival_deadline`` (builtin_interfaces/Time, absolute); ``odom`` (nav_msgs/Odometry, best
-effort): the start with ``start_source`` ``odometry``, and what ``~/arrive`` follows (see ``topic_planner``); an
-odometry with a non-finite pose or a bad quaternion, or (while following) stamped before the last one, is
-refused: dropped, counted (``refused_odometry``), logged and on /diagnostics at most once a second.
+effort): the start with ``start_source`` ``odometry``, and what ``~/arrive`` follows (see ``topic_planner``;
+a bad odometry message is refused, see ``odometry``).
 Outputs (see ``outputs``): ``path``, ``changeover_markers``, ``trajectory``, ``/diagnostics`` (on every change
 and every ``DIAGNOSTIC_PERIOD`` s). Services ``~/compute_path``, ``~/get_reachable_lengths``, ``~/plan_fleet``
 (worker threads under ``runtime.GuardedExecutor``); action ``~/arrive`` (see ``arrive_action``).
@@ -26,10 +25,8 @@ topic-driven planning waits for the clock and a service call is answered with UN
 
 from __future__ import annotations
 
-import math
 import signal
 import sys
-import time
 from collections.abc import Callable
 from typing import Any
 
@@ -40,7 +37,6 @@ from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from lifecycle_msgs.srv import ChangeState
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
@@ -51,7 +47,8 @@ from ccc_planner.errors import InvalidInputError
 from ccc_planner.ros import convert, fast_path
 from ccc_planner.ros.arrive_action import ArriveAction
 from ccc_planner.ros.diagnostics import DIAGNOSTIC_NAME
-from ccc_planner.ros.following import ODOMETRY_QOS, odometry_pose
+from ccc_planner.ros.following import ODOMETRY_QOS
+from ccc_planner.ros.odometry import OdometryIntake
 from ccc_planner.ros.outputs import INPUT_QOS, Outputs
 from ccc_planner.ros.parameters import (
     PARAMETERS,
@@ -59,8 +56,6 @@ from ccc_planner.ros.parameters import (
     config_from_values,
     declare_parameters,
     parameter_problem,
-    params_file_paths,
-    params_file_problems,
 )
 from ccc_planner.ros.planning import (
     MAX_PATH_POSES,
@@ -74,6 +69,7 @@ from ccc_planner.ros.runtime import (
     refusing_unknown_transitions,
 )
 from ccc_planner.ros.services import PlannerServices
+from ccc_planner.ros.startup_checks import DuplicateNameCheck, warn_about_params_files
 from ccc_planner.ros.topic_planner import TopicPlanner
 
 __all__ = ["DIAGNOSTIC_NAME", "MAX_PATH_POSES", "NODE_NAME", "PARAMETERS", "CCCPlannerNode", "main"]
@@ -81,11 +77,6 @@ __all__ = ["DIAGNOSTIC_NAME", "MAX_PATH_POSES", "NODE_NAME", "PARAMETERS", "CCCP
 NODE_NAME = "ccc_planner"
 #: Period (s, node clock) of the /diagnostics heartbeat that repeats the last status (1 Hz).
 DIAGNOSTIC_PERIOD = 1.0
-#: Steady-clock period (s) and count of the checks for another node of the same name (after discovery).
-NAME_CHECK_PERIOD, NAME_CHECKS = 1.0, 5
-#: Steady-clock seconds between two refused odometry messages logged and reported (a bad publisher at 1 kHz
-#: must not flood the log and /diagnostics); the others are only counted (``refused_odometry``).
-ODOMETRY_REFUSAL_PERIOD = 1.0
 #: Seconds main() waits for running callbacks to finish after SIGINT/SIGTERM.
 STOP_TIMEOUT = 5.0
 SUCCESS, FAILURE = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE
@@ -107,10 +98,7 @@ class CCCPlannerNode(LifecycleNode):
         declare_parameters(self, self._on_set_parameters, self._on_parameters_set)
         self._config = self._read_config()
         self.active = False
-        self.latest_odometry: PoseStamped | None = None
-        self._latest_odometry_ns = 0  # when latest_odometry was taken (time_of), ns
-        self.refused_odometry = 0  # odometry messages refused so far (a bad pose, a stamp going back)
-        self._refusal_reported = -math.inf  # steady-clock s of the last refusal logged and reported
+        self.odometry = OdometryIntake(self)
         self.outputs = Outputs(self)
         self.topics = TopicPlanner(self)
         self.arrive = ArriveAction(self)
@@ -119,9 +107,7 @@ class CCCPlannerNode(LifecycleNode):
         self._entities: list[tuple[Callable[[Any], Any], Any]] = []
         # the topic's Path is written as CDR bytes when that encoding round-trips exactly through this middleware
         self.path_as_cdr = fast_path.matches_middleware()
-        self._name_checks = 0
-        self._name_timer = self.create_timer(NAME_CHECK_PERIOD, self.guard.guarded(self._check_duplicate_name),
-                                             clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._name_check = DuplicateNameCheck(self, self.guard.guarded)
         for service in self.services:  # rclpy raises out of the executor on a transition the state has not
             if service.srv_type is ChangeState:
                 service.callback = self.guard.tracked(refusing_unknown_transitions(service.callback,
@@ -159,25 +145,6 @@ class CCCPlannerNode(LifecycleNode):
             self._config = self._read_config()
             if self.active and self.topics.inputs_complete():
                 self._replan_guard.trigger()
-
-    def warn_about_params_files(self, argv: list[str]) -> None:
-        """Warn about ``--params-file`` entries of ``argv`` that do not reach this node (rcl ignores them)."""
-        for path in params_file_paths(argv):
-            for problem in params_file_problems(path, self.get_fully_qualified_name()):
-                self.get_logger().warning(problem)
-
-    def _check_duplicate_name(self) -> None:
-        """Warn once if another node has this node's name and namespace (its topics and services would mix)."""
-        self._name_checks += 1
-        me = (self.get_name(), self.get_namespace())
-        if sum(1 for n in self.get_node_names_and_namespaces() if n == me) > 1:
-            self.get_logger().warning(
-                f"another node is named {self.get_fully_qualified_name()}: its topics, services and parameters "
-                "mix with this one's; give one of them another name or namespace (-r __node:=... / -r __ns:=...)"
-            )
-            self._name_checks = NAME_CHECKS
-        if self._name_checks >= NAME_CHECKS:
-            self._name_timer.cancel()
 
     # ----------------------------------------------------------------- lifecycle
 
@@ -273,7 +240,7 @@ class CCCPlannerNode(LifecycleNode):
         self._entities = []
         self.outputs.destroy()
         self.topics.reset()
-        self.latest_odometry, self._latest_odometry_ns = None, 0
+        self.odometry.reset()
 
     # ----------------------------------------------------------------- shared by the parts of the node
 
@@ -317,19 +284,19 @@ class CCCPlannerNode(LifecycleNode):
         if self._following == release:
             self._following = None
 
+    @property
+    def latest_odometry(self) -> PoseStamped | None:
+        """The vehicle's latest good odometry pose (see ``odometry.OdometryIntake``)."""
+        return self.odometry.latest
+
+    @property
+    def refused_odometry(self) -> int:
+        """Odometry messages refused so far (a bad pose, a stamp going back)."""
+        return self.odometry.refused
+
     def _on_odometry(self, msg: Odometry) -> None:
-        odom = odometry_pose(msg)
-        odom_ns = self.time_of(odom)
-        try:
-            convert.pose_from_msg(odom.pose, "odom.pose.pose")
-            if self._following is not None and self.latest_odometry is not None and odom_ns < self._latest_odometry_ns:
-                raise InvalidInputError("odom.header.stamp", odom_ns / 1e9, "is earlier than the last odometry's "
-                                        f"{self._latest_odometry_ns / 1e9:.9f} s (reordered or from another clock)")
-        except InvalidInputError as exc:
-            self._refuse_odometry(exc)
-            return
-        self.latest_odometry, self._latest_odometry_ns = odom, odom_ns
-        if not self.active:
+        odom = self.odometry.accept(msg, following=self._following is not None)
+        if odom is None or not self.active:
             return
         if self.topics.follower is not None:
             try:
@@ -338,19 +305,6 @@ class CCCPlannerNode(LifecycleNode):
                 self.topics.on_follow_error(exc)
         self.topics.on_odometry(odom)
         self.arrive.on_odometry(odom)
-
-    def _refuse_odometry(self, exc: InvalidInputError) -> None:
-        """One odometry message is not the vehicle's pose: dropped (the goal or following under way goes on),
-        counted, and logged and reported at most once per ``ODOMETRY_REFUSAL_PERIOD``."""
-        self.refused_odometry += 1
-        now = time.monotonic()
-        if now - self._refusal_reported < ODOMETRY_REFUSAL_PERIOD:
-            return
-        self._refusal_reported = now
-        text = f"refused an odometry on {self.odometry_topic}: {convert.error_text(exc)}"
-        self.get_logger().warning(f"{text} ({self.refused_odometry} refused so far)")
-        if self.active:
-            self.set_status(DiagnosticStatus.WARN, text, {"last_error": text})
 
 
 def main(args: list[str] | None = None) -> int:
@@ -365,7 +319,7 @@ def main(args: list[str] | None = None) -> int:
         # the executor first: a signal after the node exists must not find a half-built executor
         executor = GuardedExecutor(UnexpectedErrors(rclpy.logging.get_logger(NODE_NAME)))
         node = CCCPlannerNode()
-        node.warn_about_params_files(sys.argv if args is None else args)
+        warn_about_params_files(node, sys.argv if args is None else args)
         executor.add_node(node)
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
