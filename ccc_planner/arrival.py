@@ -95,9 +95,10 @@ class ArrivalSettings:
             is now. 0.05 m: the acceptance's arrival accuracy (0.05 s) at 1 m/s; a real odometry's noise is
             below it, so a vehicle on its path is not replanned for noise.
         replan_time_tolerance: s (> 0): a replan when the vehicle's slip along the plan (behind or ahead)
-            exceeds this. 0.025 s: what a vehicle slower than its schedule by a constant fraction is late by
-            at the goal is at most this plus that fraction of ``replan_period`` (the slip grown since the
-            last replan): 0.031 s for a 3 % slow vehicle, a third of the acceptance's 0.1 s.
+            exceeds this. 0.01 s, half a 50 Hz odometry period: a first plan that reaches the vehicle one
+            period late (it starts 0.02 s late) is made up at the first check; what a vehicle slower than its
+            schedule by a constant fraction is late by at the goal is at most this plus that fraction of
+            ``replan_period`` (the slip grown since the last replan).
         goal_tolerance: m (> 0): arrived within this of the goal; no replans within it. 0.05 m: the last
             0.05 s at 1 m/s, too short for a replan to change the arrival.
         goal_heading_tolerance: rad (> 0): arrived with a heading within this of the goal's. 0.05 rad

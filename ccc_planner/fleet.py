@@ -49,6 +49,7 @@ from .reachability import (
     reachable_intervals,
 )
 from .solver import OBJECTIVES, plan, validated_query
+from .tolerances import SEPARATION_ROUND_OFF
 
 #: Queries :func:`plan_reachable` searches together (each is searched independently of the others: this only
 #: trades numpy's per-call cost against cache misses); as many as a task of ``plan_batch`` on a cluster.
@@ -81,9 +82,6 @@ REFINE_BLOCKS: tuple[int, ...] | None = None
 REFINE_LAST = 4
 #: Spans whose k-d tree pairs are refined together in large fleets (the bound tightens in between).
 TREE_FLUSH = 16
-#: Relative round-off (of the largest coordinate) the large-fleet bounds give away (:func:`may_come_within`):
-#: well above the error of the positions and distances the scan compares.
-SEPARATION_ROUND_OFF = 1e-12
 #: Sample times per screened block: pairs farther apart at the block's middle than the best distance so far
 #: plus what they can close in half a block are not compared at the block's sample times.
 SCREEN_BLOCK = 16

@@ -3,7 +3,7 @@
 ``paper``: fewest changeover points (joins where the curvature changes, beyond ``CHANGEOVER_TOL``), then the
 lowest peak |curvature|, then the smallest curvature jump.  ``smoothest``: the largest smallest radius, then
 the smallest jump, then the paper key.  :func:`paper_terms` is the one definition on floats, used for built
-paths (:func:`paper_key`, :func:`smooth_key`) and by the float search (:func:`ccc_planner.fast.search.member_keys`);
+paths (:func:`paper_key`, :func:`smooth_key`) and by the float search (:func:`ccc_planner.fast.objectives.member_keys`);
 :func:`member_keys` is its vectorised twin (the same operations on arrays of members).
 """
 

@@ -46,7 +46,6 @@ REPLAN_GRID_POINTS = 16
 REPLAN_SUBDIVISIONS = 4
 #: A member is the remainder when its length and changeover points agree to this fraction of the scale.
 SAME_MEMBER_TOL = 1e-9
-_POLES = families.POLES
 
 
 def _closest_on_segment(seg: Segment, x: float, y: float) -> tuple[float, float]:
@@ -143,7 +142,7 @@ def _branch(k: float) -> str:
 
 
 def _at(f: fast_ccc.FamilyGeometry, k: float, loop1: bool, loop3: bool) -> fast_ccc.FamilyMember:
-    pole = min(_POLES, key=lambda p: abs(k - p))
+    pole = min(families.POLES, key=lambda p: abs(k - p))
     return fast_ccc.evaluate(f, 0, pole, k - pole, loop1, loop3)
 
 
@@ -195,7 +194,7 @@ def same_family_member(start: Pose, goal: Pose, length: float, r_min: float, ref
     grid = np.linspace(-0.5 * math.pi, 1.5 * math.pi, REPLAN_GRID_POINTS + 1).tolist()
     fractions = (np.arange(1, REPLAN_SUBDIVISIONS) / REPLAN_SUBDIVISIONS).tolist()
     found = [member for _, member in fast_search.solve_families([f], length, r_min, ftol,
-                                                                 sorted(set(grid) | set(_POLES)), fractions)]
+                                                                 sorted(set(grid) | set(families.POLES)), fractions)]
     paths = [member_path(fast_ccc.path_row(f, member), r_min, length) for member in found
              if _branch(member.k) == branch and fast_search.is_well_formed(f, member, ftol)]
     if len(paths) <= 1:

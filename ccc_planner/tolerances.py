@@ -115,6 +115,11 @@ SAMPLE_SNAP = 1e-9
 #: are merged, the later kept (a boundary over a grid point, the end over both): no near-duplicate poses.
 MERGE_GAP = 1e-9
 
+# --- fleets (fleet.py) ------------------------------------------------------------------------------------------
+#: Relative round-off (of the largest coordinate, metres) the large-fleet separation bounds give away
+#: (``fleet.may_come_within``): well above the error of the positions and distances the scan compares.
+SEPARATION_ROUND_OFF = 1e-12
+
 # --- arriving on time (arrival.py) ------------------------------------------------------------------------------
 #: A decrease of the vehicle's distance to the goal below this (metres, relative to max(1, goal_tolerance)) is
 #: round-off, no progress: a vehicle standing at its goal has stopped getting closer (its arrival is detected).

@@ -32,11 +32,12 @@
     # replan when the vehicle is farther than this from where the time-stamped plan says it should be [m] (> 0)
     replan_distance: 0.05
     # replan when the vehicle is ahead of or behind the plan's schedule by more than this [s] (> 0)
-    replan_time_tolerance: 0.025
+    replan_time_tolerance: 0.01
     # arrived: within this distance [m] and heading difference [rad] of the goal (> 0)
     goal_tolerance: 0.05
     goal_heading_tolerance: 0.05
-    # give up (DEADLINE_MISSED) this long after the deadline without arriving [s] (> 0)
+    # give up (DEADLINE_MISSED) this long after the later of the deadline and the arrival predicted then,
+    # without arriving [s] (> 0)
     arrival_grace_time: 5.0
     # largest rate of the ~/arrive action's feedback [Hz] (> 0)
     feedback_rate: 10.0

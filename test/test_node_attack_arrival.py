@@ -211,9 +211,9 @@ def _reference_attacks() -> list:
     return [
         pytest.param(nan_radius, ComputePath.Response.INVALID_INPUT, "reference.segments[0].signed_radius = nan",
                      id="nan_radius"),
-        pytest.param(apart, ComputePath.Response.INVALID_INPUT, "reference.segments[1].start_x/start_y",
+        pytest.param(apart, ComputePath.Response.INVALID_INPUT, "reference.segments[1].start",
                      id="not_joining"),
-        pytest.param(repeated, ComputePath.Response.INVALID_INPUT, "reference.segments[3].start_x/start_y",
+        pytest.param(repeated, ComputePath.Response.INVALID_INPUT, "reference.segments = ",
                      id="102_segments"),
         pytest.param(other_frame, ComputePath.Response.FRAME_MISMATCH, "reference.header.frame_id = 'odom'",
                      id="other_frame"),

@@ -38,8 +38,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from ccc_planner.errors import InvalidInputError, UnreachableLengthError
 from ccc_planner.fleet import InfeasibleArrivalError
-from ccc_planner.geometry import Pose, Segment, Trajectory
-from ccc_planner.tolerances import ACCEPT_TOL
+from ccc_planner.geometry import Pose, Segment, Trajectory, trajectory_from_dict
 
 if TYPE_CHECKING:
     from ccc_planner.sampling import Samples
@@ -272,43 +271,23 @@ def trajectory_to_msg(traj: Trajectory, header: Header) -> CCCTrajectory:
 def trajectory_from_msg(msg: CCCTrajectory, name: str) -> Trajectory | None:
     """The core Trajectory a CCCTrajectory describes (its segments); ``None`` if it has none (no path).
 
-    Raises:
-        InvalidInputError: a non-finite number in a segment (named by its field), a segment whose length is
-            negative, or one that does not start where the one before ends (within ``ACCEPT_TOL`` x max(1, the
-            coordinates)).
+    Read by the core's one reader, :func:`ccc_planner.geometry.trajectory_from_dict` (a straight is
+    ``signed_radius`` 0 here): it names the bad field, e.g. ``reference.segments[1].start`` for segments that do
+    not join, or a non-finite number.
     """
     if not msg.segments:
         return None
-    segments = []
-    for i, seg in enumerate(msg.segments):
-        fields = ("signed_radius", "center.x", "center.y", "start_x", "start_y", "start_heading", "end_x", "end_y",
-                  "end_heading", "angle", "length")
-        numbers = (seg.signed_radius, seg.center.x, seg.center.y, seg.start_x, seg.start_y, seg.start_heading,
-                   seg.end_x, seg.end_y, seg.end_heading, seg.angle, seg.length)
-        for field, v in zip(fields, numbers, strict=True):
-            if not _finite(v):
-                raise InvalidInputError(f"{name}.segments[{i}].{field}", v, "must be finite")
-        if seg.length < 0.0:
-            raise InvalidInputError(f"{name}.segments[{i}].length", seg.length, "must be >= 0")
-        if segments:
-            end = segments[-1].end
-            gap = math.hypot(seg.start_x - end.x, seg.start_y - end.y)
-            if gap > ACCEPT_TOL * max(1.0, abs(end.x), abs(end.y)):
-                raise InvalidInputError(f"{name}.segments[{i}].start_x/start_y", (seg.start_x, seg.start_y),
-                                        f"must be where segment {i - 1} ends, ({end.x!r}, {end.y!r}): "
-                                        f"the segments do not join ({gap:.3g} m apart)")
-        straight = seg.signed_radius == 0.0
-        segments.append(Segment(
-            None if straight else float(seg.signed_radius), None if straight else (seg.center.x, seg.center.y),
-            Pose(seg.start_x, seg.start_y, seg.start_heading), Pose(seg.end_x, seg.end_y, seg.end_heading),
-            float(seg.angle), float(seg.length),
-        ))
-    return Trajectory(
-        word=msg.word or "".join(s.letter for s in segments), segments=tuple(segments), start=segments[0].start,
-        goal=segments[-1].end, length=float(sum(s.length for s in segments)),
-        desired_length=float(msg.desired_length), r_min=float(msg.r_min), r1=float(msg.r1), r2=float(msg.r2),
-        r3=float(msg.r3), k=float(msg.k), changeover_points=tuple((p.x, p.y) for p in msg.changeover_points),
-    )
+
+    def finite_or_none(value: float) -> float | None:
+        return value if math.isfinite(value) else None
+
+    segments = [{"signed_radius": None if seg.signed_radius == 0.0 else seg.signed_radius,
+                 "center": [seg.center.x, seg.center.y], "start": [seg.start_x, seg.start_y, seg.start_heading],
+                 "end": [seg.end_x, seg.end_y, seg.end_heading], "angle": seg.angle, "length": seg.length}
+                for seg in msg.segments]
+    return trajectory_from_dict({"segments": segments, "r_min": msg.r_min, "r1": finite_or_none(msg.r1),
+                                 "r2": finite_or_none(msg.r2), "r3": finite_or_none(msg.r3),
+                                 "k": finite_or_none(msg.k), "desired_length": msg.desired_length}, name)
 
 
 def cleared_trajectory_msg(header: Header, desired_length: float, r_min: float) -> CCCTrajectory:

@@ -327,7 +327,7 @@ def main(args: list[str] | None = None) -> int:
     except (InvalidInputError, ParameterException) as exc:
         rclpy.logging.get_logger(NODE_NAME).fatal(f"invalid configuration: {exc}")
         status = 1
-    except Exception:
+    except Exception:  # noqa: BLE001 - re-raised unless a signal shut the context down while the node started
         if rclpy.ok():
             raise
         # a signal shut the context down while the node was starting: that is a clean stop too

@@ -111,7 +111,8 @@ PARAMETERS: dict[str, ParamSpec] = {
     ),
     "arrival_grace_time": ParamSpec(
         ARRIVAL_DEFAULTS["grace_time"], DOUBLE,
-        "give up (DEADLINE_MISSED) this long after the deadline without arriving, seconds (> 0)", (1e-3, 1e6),
+        "give up (DEADLINE_MISSED) this long after the later of the deadline and the arrival predicted then, "
+        "without arriving, seconds (> 0)", (1e-3, 1e6),
     ),
     "feedback_rate": ParamSpec(
         10.0, DOUBLE, "largest rate of the ~/arrive action's feedback, Hz (> 0)",
