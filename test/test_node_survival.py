@@ -312,3 +312,26 @@ def test_hostile_pass_on_every_topic_and_service(ros: RosEnv, tmp_path: FsPath) 
         status = node.stop()
     assert status == 0, node.text()
     assert "Traceback" not in node.text(), node.text()
+
+
+@pytest.mark.parametrize("context_ok", [False, True])
+def test_a_shutdown_racing_the_signal_handlers_is_quiet(monkeypatch: pytest.MonkeyPatch, context_ok: bool) -> None:
+    """rclpy.try_shutdown checks ok() and then shuts down; a SIGTERM's shutdown in between raised RCLError
+    "rcl_shutdown already called" out of main() (exit 1, a traceback: seen once in a CI run). The node, the
+    simulator, ccc-feed and ccc-mission end through runtime.try_shutdown_quietly, which lets that pass only
+    when the context is indeed down."""
+    import rclpy
+    from rclpy.impl.implementation_singleton import rclpy_implementation
+
+    from ccc_planner.ros import runtime
+
+    def racing_shutdown() -> None:
+        raise rclpy_implementation.RCLError("failed to shutdown: rcl_shutdown already called on the given context")
+
+    monkeypatch.setattr(rclpy, "try_shutdown", racing_shutdown)
+    monkeypatch.setattr(rclpy, "ok", lambda: context_ok)
+    if context_ok:
+        with pytest.raises(rclpy_implementation.RCLError):
+            runtime.try_shutdown_quietly()
+    else:
+        runtime.try_shutdown_quietly()

@@ -48,6 +48,7 @@ from ccc_planner.cli import (
 )
 from ccc_planner.ros import convert
 from ccc_planner.ros.node import NODE_NAME
+from ccc_planner.ros.runtime import try_shutdown_quietly
 
 #: The paper's Example 1: start (x [m], y [m], heading [rad]), goal, and one of its tabled lengths [m].
 EXAMPLE1_START = (-3.0, 1.0, math.pi / 4)
@@ -280,7 +281,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         if node is not None:
             node.destroy_node()
-        rclpy.try_shutdown()
+        try_shutdown_quietly()
 
 
 def _refused(answer: ComputePath.Response, as_json: bool) -> int:

@@ -58,6 +58,7 @@ from ccc_planner.geometry import Pose, wrap_to_pi
 from ccc_planner.ros import convert
 from ccc_planner.ros.feed import EXIT_NO_NODE, OUTPUT_QOS, NoNodeError, absolute_namespace, pose_stamped
 from ccc_planner.ros.planning import MAX_STAMP_SECONDS, stamp_ns, time_msg
+from ccc_planner.ros.runtime import try_shutdown_quietly
 from ccc_planner.tracking import NS_PER_S
 
 #: The planner node's name (its action is ``<namespace>/ccc_planner/arrive``).
@@ -590,7 +591,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             client.close()
         if node is not None:
             node.destroy_node()
-        rclpy.try_shutdown()
+        try_shutdown_quietly()
 
 
 if __name__ == "__main__":

@@ -67,6 +67,7 @@ from ccc_planner.ros.runtime import (
     GuardedExecutor,
     UnexpectedErrors,
     refusing_unknown_transitions,
+    try_shutdown_quietly,
 )
 from ccc_planner.ros.services import PlannerServices
 from ccc_planner.ros.startup_checks import DuplicateNameCheck, warn_about_params_files
@@ -333,7 +334,7 @@ def main(args: list[str] | None = None) -> int:
         # a signal shut the context down while the node was starting: that is a clean stop too
     finally:
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not interrupt the clean-up
-        rclpy.try_shutdown()  # no callback publishes any more (see outputs.Outputs)
+        try_shutdown_quietly()  # no callback publishes any more (see outputs.Outputs)
         if executor is not None:
             executor.shutdown(timeout_sec=STOP_TIMEOUT)
         if node is not None:

@@ -19,6 +19,7 @@ from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
+import rclpy
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import ConditionReachedException, ShutdownException, SingleThreadedExecutor, TimeoutException
 from rclpy.impl.implementation_singleton import rclpy_implementation
@@ -238,3 +239,14 @@ class GuardedExecutor(SingleThreadedExecutor):
         done = super().shutdown(timeout_sec)
         self._service_pool.shutdown(wait=True, cancel_futures=True)
         return done
+
+
+def try_shutdown_quietly() -> None:
+    """``rclpy.try_shutdown()``, also when a signal handler shuts the default context down at the same moment:
+    rclpy checks ``ok()`` and then shuts down, and a signal's shutdown in between made it raise RCLError
+    "rcl_shutdown already called" (a traceback and exit status 1 on SIGTERM, seen once in a CI run)."""
+    try:
+        rclpy.try_shutdown()
+    except rclpy_implementation.RCLError:
+        if rclpy.ok():
+            raise

@@ -50,6 +50,7 @@ from ccc_planner.errors import InvalidInputError
 from ccc_planner.geometry import Pose
 from ccc_planner.ros import convert
 from ccc_planner.ros.parameters import integer_as_double
+from ccc_planner.ros.runtime import try_shutdown_quietly
 from ccc_planner.tracking import NS_PER_S, Curve, Follower
 
 NODE_NAME = "ccc_vehicle_sim"
@@ -440,7 +441,7 @@ def main(args: Sequence[str] | None = None) -> int:
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not interrupt the clean-up
         if node is not None:
             node.destroy_node()
-        rclpy.try_shutdown()
+        try_shutdown_quietly()
     return status
 
 
