@@ -102,7 +102,7 @@ class Mission:
     ended: bool = False
 
 
-def result_of(code: int, message: str, deadline_ns: int, status: ArrivalStatus | None) -> Any:
+def result_of(code: int, message: str, status: ArrivalStatus | None) -> Any:
     """The action result: the error code and message, and what the last controller status says."""
     result = Result(error_code=code, error_msg=message, arrival_error=math.nan, position_error=math.nan,
                     heading_error=math.nan)
@@ -112,7 +112,7 @@ def result_of(code: int, message: str, deadline_ns: int, status: ArrivalStatus |
         result.replans = int(status.replans)
         if status.outcome is Outcome.ARRIVED and status.arrival_ns is not None:
             result.arrival_time = time_msg(status.arrival_ns)
-            result.arrival_error = (status.arrival_ns - deadline_ns) / 1e9
+            result.arrival_error = float(status.arrival_lateness)
     return result
 
 
@@ -208,7 +208,7 @@ class ArriveAction:
                 follower.vehicle_pose(odom)
         except PLANNING_ERRORS as exc:
             self._node.get_logger().warning(f"~/arrive: goal refused: {convert.error_text(exc)}")
-            self._conclude(handle, convert.error_code(exc), convert.error_text(exc), 0, None)
+            self._conclude(handle, convert.error_code(exc), convert.error_text(exc), None)
             return
         if self.mission is not None:
             self._end(self.mission, Result.PREEMPTED, "preempted by a new goal")
@@ -340,7 +340,7 @@ class ArriveAction:
             self._node.get_logger().info(f"~/arrive: {message}")
         else:
             self._node.get_logger().warning(f"~/arrive: {message}")
-        self._conclude(mission.handle, code, message, mission.deadline_ns, status, succeeded)
+        self._conclude(mission.handle, code, message, status, succeeded)
 
     def _status_now(self, mission: Mission) -> ArrivalStatus | None:
         """A status of the last odometry when the controller has given none yet (errors against the goal)."""
@@ -359,10 +359,10 @@ class ArriveAction:
                              position_error=math.dist(pose[:2], goal[:2]),
                              heading_error=abs(wrap_to_pi(pose[2] - goal[2])))
 
-    def _conclude(self, handle: ServerGoalHandle, code: int, message: str, deadline_ns: int,
-                  status: ArrivalStatus | None, succeeded: bool = False) -> None:
+    def _conclude(self, handle: ServerGoalHandle, code: int, message: str, status: ArrivalStatus | None,
+                  succeeded: bool = False) -> None:
         if self.server is not None:
-            self.server.conclude(handle, succeeded, result_of(code, message, deadline_ns, status))
+            self.server.conclude(handle, succeeded, result_of(code, message, status))
 
 
 __all__ = ["ACTION_NAME", "ACTION_SERVICE_QOS", "ArriveAction", "DeferredActionServer"]

@@ -123,8 +123,8 @@ class ArrivalFollower:
         errors = (f"position error {status.position_error:.3g} m, heading error {status.heading_error:.3g} rad, "
                   f"{status.replans} replans")
         if status.outcome is Outcome.ARRIVED and status.arrival_ns is not None:
-            lateness = (status.arrival_ns - self.deadline_ns) / 1e9
-            return f"arrived at {status.arrival_ns / 1e9:.9g} s ({lateness:+.4f} s against the deadline), {errors}"
+            return (f"arrived at {status.arrival_ns / 1e9:.9g} s ({status.arrival_lateness:+.4f} s against the "
+                    f"deadline), {errors}")
         return f"no arrival by the deadline {self.deadline_ns / 1e9:.9g} s plus the grace time; {errors}"
 
     def _publish(self, plan: ArrivalPlan, odom: PoseStamped) -> None:

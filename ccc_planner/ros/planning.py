@@ -78,7 +78,7 @@ def checked_time_ns(stamp: TimeMsg, name: str) -> int:
     """
     if not 0 <= int(stamp.nanosec) < 1_000_000_000:
         raise InvalidInputError(f"{name}.nanosec", int(stamp.nanosec), "must be < 1000000000 (a normalised time)")
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+    return stamp_ns(stamp)
 
 
 def time_msg(ns: int) -> TimeMsg:
