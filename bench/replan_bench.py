@@ -44,10 +44,10 @@ for _p in (ROOT / "test", ROOT):
 
 import numpy as np  # noqa: E402
 from cases import random_pose_arrays, reachable_cases  # noqa: E402
+from replan_cases import family_reaches, point_on  # noqa: E402
 from validator import check_path  # noqa: E402
 
 from ccc_planner import plan, reachable_lengths  # noqa: E402
-from ccc_planner.ccc import family_geometry, member_lengths, middle_curvature  # noqa: E402
 from ccc_planner.continuation import continuous_chain, path_on_chain  # noqa: E402
 from ccc_planner.errors import UnreachableLengthError  # noqa: E402
 from ccc_planner.geometry import as_pose  # noqa: E402
@@ -62,37 +62,6 @@ SHRINK = 5.0
 SPAN = 4.0
 WINDOW = 0.25
 CLASS_SHARES = {"O": 0.4, "Oc": 0.3, "CCC": 0.3}
-BRANCH_GRID = 4000
-
-
-def point_on(path, s: float) -> tuple[float, float, float]:
-    """The pose ``s`` metres along ``path``."""
-    for seg in path.segments:
-        if s <= seg.length:
-            p = seg.pose_at(s)
-            return (p.x, p.y, p.theta)
-        s -= seg.length
-    return tuple(path.end_pose)
-
-
-def family_reaches(start, goal, length: float, r_min: float, reference) -> bool:
-    """Whether ``reference``'s family from ``start`` has a member of ``length`` with |r2| >= r_min: a sign
-    change of l(k) - length between neighbours of a 4 000-point grid of the branch, away from the jumps."""
-    family = family_of(reference)
-    if family is None:
-        return False
-    g = family_geometry(np.array(start), np.array(goal), np.array(reference.r1), np.array(reference.r3))
-    if not bool(g.exists):
-        return False
-    lo = -0.5 * math.pi if family[2] == "right" else 0.5 * math.pi
-    k = np.linspace(lo, lo + math.pi, BRANCH_GRID + 2)[1:-1]
-    lengths = member_lengths(g, k)[0]
-    ok = (middle_curvature(g, k) * r_min <= 1.0 + 1e-12) & np.isfinite(lengths)
-    f = lengths - length
-    change = ok[:-1] & ok[1:] & (np.sign(f[:-1]) * np.sign(f[1:]) <= 0)
-    # a jump of 2 pi |r| between neighbours is no crossing
-    change &= np.abs(lengths[1:] - lengths[:-1]) < math.pi * min(abs(reference.r1), abs(reference.r3))
-    return bool(change.any())
 
 
 def replan_stats(n: int, seed: int = 13) -> dict:

@@ -59,7 +59,7 @@ from . import OBJECTIVES, Reachability, plan, reachable_lengths
 from .errors import InvalidInputError, PlanningFailure
 from .geometry import Pose, Trajectory, as_pose, nonnegative_finite, positive_finite, wrap_to_pi
 from .tolerances import ARRIVAL_DISTANCE_TOL, ARRIVAL_STANDING_FRACTION
-from .tracking import NEAREST_ITERATIONS, NEAREST_TOLERANCE, NS_PER_S, Curve, curve_from_trajectory
+from .tracking import NS_PER_S, Curve, arrival_stamps_ns, curve_from_trajectory
 
 # The objective nearest's module, and scipy.optimize that it loads, imported with this one (about a second): the
 # first replan of a mission does not pay for it.
@@ -174,9 +174,9 @@ class ArrivalPlan:
     objective: str
 
     def stamps_ns(self, arc_lengths: object) -> np.ndarray:
-        """The times (int64 ns) the poses at ``arc_lengths`` (m) are due: ``start_ns + round(s / speed)``."""
-        s = np.asarray(arc_lengths, dtype=float)
-        return self.start_ns + np.round(s / self.speed * NS_PER_S).astype(np.int64)
+        """The times (int64 ns) the poses at ``arc_lengths`` (m) are due: ``start_ns + round(s / speed)``
+        (:func:`ccc_planner.tracking.arrival_stamps_ns`; raises its InvalidInputError beyond int64)."""
+        return arrival_stamps_ns(arc_lengths, self.speed, self.start_ns)
 
 
 @dataclass(frozen=True)
@@ -263,23 +263,6 @@ def _tail_curve(path: Trajectory, s_from: float) -> Curve:
             lengths.append(seg.length - cut)
         offset = end
     return Curve.from_pieces(starts, curvatures, lengths, path.end_pose)
-
-
-def _foot_near(curve: Curve, x: float, y: float, s: float, lo: float, hi: float) -> float:
-    """The foot point (arc length, m) of (x, y) on ``curve`` nearest to ``s`` along it, within [lo, hi]: Newton's
-    steps on (c(s) - p) . t(s) = 0 from ``s``, as :meth:`Curve.nearest` ends (its tolerance and iterations)."""
-    tol = NEAREST_TOLERANCE * max(1.0, curve.length)
-    for _ in range(NEAREST_ITERATIONS):
-        (cx, cy, heading), kappa = curve.pose_at(s)
-        ux, uy = cx - x, cy - y
-        tx, ty = math.cos(heading), math.sin(heading)
-        slope = 1.0 + kappa * (uy * tx - ux * ty)
-        along = ux * tx + uy * ty
-        s_next = min(max(s - (along / slope if slope > 0.0 else along), lo), hi)
-        if abs(s_next - s) <= tol:
-            return s_next
-        s = s_next
-    return s
 
 
 class ArrivalController:
@@ -446,7 +429,7 @@ class ArrivalController:
             return 0.0
         s_from = max(0.0, self._s_vehicle - (st.replan_distance + st.goal_tolerance))
         guess = min(self._s_vehicle + elapsed_s * plan_.effective_speed, curve.length)
-        s = _foot_near(curve, pose.x, pose.y, guess, s_from, curve.length)
+        s = curve.foot_point(pose.x, pose.y, guess, s_from, curve.length)
         (x, y, heading), _ = curve.pose_at(s)
         if math.hypot(x - pose.x, y - pose.y) <= st.replan_distance and math.cos(heading - pose.theta) > 0.0:
             return s

@@ -248,6 +248,27 @@ def check_supported(start: Pose, goal: Pose, r_min: float, length: float = 0.0) 
                                                        "plan in coordinates nearer the origin")
 
 
+#: :func:`check_supported_rows` leaves the rows beyond this fraction of a bound of the supported range (the start-goal
+#: distance and the coordinates) to :func:`check_supported`, so that the vectorised arithmetic (``np.hypot`` rounds
+#: differently from ``math.hypot``) never decides a case the scalar check would decide otherwise.
+SUPPORT_SCREEN = 0.5
+
+
+def check_supported_rows(starts: np.ndarray, goals: np.ndarray, r_mins: np.ndarray) -> None:
+    """:func:`check_supported` of every pair of validated (finite) ``(N, 3)`` poses (metres, radians) and ``(N,)``
+    r_min (metres, > 0), vectorised: a screen with the bounds scaled by ``SUPPORT_SCREEN``, then the scalar check,
+    in row order, of every row the screen leaves; it alone decides, and raises the first refused row's
+    :class:`InvalidInputError`."""
+    lo, hi = R_MIN_RANGE
+    with np.errstate(over="ignore", invalid="ignore"):  # values near the float range are left to the scalar check
+        distance = np.hypot(goals[:, 0] - starts[:, 0], goals[:, 1] - starts[:, 1])
+        coordinates = np.maximum(np.abs(starts[:, :2]).max(axis=1), np.abs(goals[:, :2]).max(axis=1))
+        clear = ((lo <= r_mins) & (r_mins <= hi) & (distance <= SUPPORT_SCREEN * MAX_LENGTH_RATIO * r_mins)
+                 & (coordinates <= SUPPORT_SCREEN * MAX_OFFSET_RATIO * np.maximum(1.0, np.maximum(distance, r_mins))))
+    for i in np.flatnonzero(~clear).tolist():
+        check_supported(Pose(*starts[i].tolist()), Pose(*goals[i].tolist()), float(r_mins[i]))
+
+
 class Segment(NamedTuple):
     """One arc or straight piece of a path (immutable; a named tuple: built several times faster than
     a frozen dataclass, and a batch builds three per path).

@@ -59,13 +59,11 @@ from .fast import dubins as fast_dubins
 from .fast import reachability as fast_reachability
 from .fast.reachability import Classification
 from .geometry import (
-    MAX_LENGTH_RATIO,
-    MAX_OFFSET_RATIO,
-    R_MIN_RANGE,
     TWO_PI,
     Pose,
     as_pose,
     check_supported,
+    check_supported_rows,
     coincident_np,
     positive_finite,
 )
@@ -323,22 +321,8 @@ def reachable_intervals_and_pieces(starts: object, goals: object, r_min: object 
     Raises :class:`InvalidInputError` for bad input, or a pair outside the supported range (as
     :func:`reachable_lengths`: :func:`ccc_planner.geometry.check_supported`)."""
     p, q, r = validated_arrays(starts, goals, r_min)
-    _check_supported_rows(p, q, r)
+    check_supported_rows(p, q, r)
     return intervals_and_pieces_unchecked(p, q, r)
-
-
-def _check_supported_rows(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> None:
-    """:func:`ccc_planner.geometry.check_supported` of every pair (N, 3), (N, 3), (N,) (metres, radians): a
-    vectorised test with the same bounds, then the scalar check of the first pair outside them (its error)."""
-    with np.errstate(over="ignore"):  # values near the float range are refused below anyway
-        distance = np.hypot(q[:, 0] - p[:, 0], q[:, 1] - p[:, 1])
-        farthest = MAX_OFFSET_RATIO * np.maximum.reduce([np.ones_like(r), distance, r])
-        coordinates = np.maximum(np.abs(p[:, :2]).max(axis=1), np.abs(q[:, :2]).max(axis=1))
-        bad = ~((R_MIN_RANGE[0] <= r) & (r <= R_MIN_RANGE[1]) & (distance <= MAX_LENGTH_RATIO * r)
-                & (coordinates <= farthest))
-    if bad.any():
-        i = int(np.argmax(bad))
-        check_supported(Pose(*p[i].tolist()), Pose(*q[i].tolist()), float(r[i]))
 
 
 def intervals_and_pieces_unchecked(p: np.ndarray, q: np.ndarray, r: np.ndarray

@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import InvalidInputError
-from .geometry import Pose, Trajectory, wrap_to_pi
+from .geometry import Pose, Trajectory, positive_finite, wrap_to_pi
 
 NS_PER_S = 1_000_000_000
 #: Consecutive poses with the same stamp may be at most this far apart (metres; ~1 ns of round-off at 1 km/s).
@@ -47,6 +47,24 @@ NEAREST_TOLERANCE = 1e-13
 NEAREST_ITERATIONS = 20
 #: Points closer than the nearest one plus this (metres, relative to max(1, curve length)) tie; the earliest wins.
 NEAREST_TIE = 1e-9
+#: The int64 range of a stamp in nanoseconds (about +-292 years): numpy's integer stamps hold no more.
+_INT64_NS = float(2**63)
+
+
+def arrival_stamps_ns(arc_lengths: Sequence[float] | np.ndarray, speed: float, start_ns: int) -> np.ndarray:
+    """The stamps (int64 ns of ROS time) at which the points at ``arc_lengths`` (m) are due at a constant
+    ``speed`` (m/s) from ``start_ns`` (ns): ``start_ns + round(s / speed x 1e9)``, ties to even. The one
+    stamping rule of a Path in arrival-time mode, of an arrival plan and of a path without stamps.
+
+    Raises:
+        InvalidInputError: ``speed`` not finite and > 0, or a stamp beyond the int64 nanoseconds.
+    """
+    v = positive_finite(speed, "speed")
+    offsets = np.round(np.asarray(arc_lengths, dtype=float) / v * NS_PER_S)
+    if offsets.size and not (np.abs(offsets).max() + abs(start_ns) < _INT64_NS):
+        raise InvalidInputError("stamps", f"{start_ns / NS_PER_S:.9g} s + {np.abs(offsets).max() / NS_PER_S:.6g} s",
+                                "are beyond the int64 nanoseconds of a stamp (about 292 years)")
+    return start_ns + offsets.astype(np.int64)
 
 
 def _chord_poses(x0, y0, theta0, curvature, ds):
@@ -181,7 +199,7 @@ class Curve:
         ``NEAREST_TIE``) the earliest. With a ``heading`` (radians), only points whose heading is within
         pi/2 of it count, if there are any (a path that comes back the other way is not joined there).
         A grid of at most ``NEAREST_GRID_TURN`` per step on every piece, then Newton steps to the foot
-        point between the best grid point's neighbours."""
+        point between the best grid point's neighbours (:meth:`foot_point`)."""
         piece_length = np.diff(self.offsets)
         steps = np.minimum(4096, np.ceil(np.abs(self.curvature) * piece_length / NEAREST_GRID_TURN)).astype(int) + 1
         piece = np.repeat(np.arange(steps.size), steps + 1)
@@ -196,21 +214,28 @@ class Curve:
                 dist = np.where(ahead, dist, np.inf)
         scale = max(1.0, self.length)
         best = int(np.flatnonzero(dist <= dist.min() + NEAREST_TIE * scale)[0])
-        lo, hi = grid[max(best - 1, 0)], grid[min(best + 1, grid.size - 1)]
-        s = float(grid[best])
-        for _ in range(NEAREST_ITERATIONS):  # Newton on (c(s) - p) . t(s) = 0, the foot point's condition
-            (cx, cy, th), kappa = self.pose_at(s)
-            ux, uy = cx - x, cy - y
-            tx, ty = math.cos(th), math.sin(th)
-            slope = 1.0 + kappa * (ux * -ty + uy * tx)
-            step = -(ux * tx + uy * ty) / slope if slope > 0.0 else 0.0
-            s_next = min(max(s + step, lo), hi)
-            if abs(s_next - s) <= NEAREST_TOLERANCE * scale:
-                s = s_next
-                break
-            s = s_next
+        lo, hi = float(grid[max(best - 1, 0)]), float(grid[min(best + 1, grid.size - 1)])
+        s = self.foot_point(x, y, float(grid[best]), lo, hi)
         found, _ = self.pose_at(s)
         return s if math.hypot(found.x - x, found.y - y) <= dist[best] else float(grid[best])
+
+    def foot_point(self, x: float, y: float, s: float, lo: float, hi: float) -> float:
+        """The foot point (arc length, metres) of ``(x, y)`` on the curve nearest to ``s`` along it, within the
+        bracket ``[lo, hi]`` (metres): Newton's steps on (c(s) - p) . t(s) = 0 from ``s`` (a gradient step where
+        the distance is not convex, the point beyond the centre of curvature), until a step is at most
+        ``NEAREST_TOLERANCE`` x max(1, length), at most ``NEAREST_ITERATIONS`` of them."""
+        tol = NEAREST_TOLERANCE * max(1.0, self.length)
+        for _ in range(NEAREST_ITERATIONS):
+            (cx, cy, heading), kappa = self.pose_at(s)
+            ux, uy = cx - x, cy - y
+            tx, ty = math.cos(heading), math.sin(heading)
+            slope = 1.0 + kappa * (uy * tx - ux * ty)
+            along = ux * tx + uy * ty
+            s_next = min(max(s - (along / slope if slope > 0.0 else along), lo), hi)
+            if abs(s_next - s) <= tol:
+                return s_next
+            s = s_next
+        return s
 
 
 def curve_from_trajectory(traj: Trajectory) -> Curve:
@@ -262,8 +287,7 @@ class Schedule:
     def at_speed(cls, s: Sequence[float], speed: float, s_start: float, t_start_ns: int) -> Schedule:
         """Constant ``speed`` (m/s): arc length ``s_start`` (metres) at ``t_start_ns``."""
         s_arr = np.asarray(s, dtype=float)
-        t = t_start_ns + np.round((s_arr - s_start) / speed * NS_PER_S).astype(np.int64)
-        return cls(s_arr, np.maximum.accumulate(t))
+        return cls(s_arr, np.maximum.accumulate(arrival_stamps_ns(s_arr - s_start, speed, t_start_ns)))
 
     @property
     def start_ns(self) -> int:
@@ -491,4 +515,4 @@ class Follower:
             self._leg = _Leg(leg.curve, schedule, False, now_ns, tau, max(leg.move_start_ns, now_ns))
 
 
-__all__ = ["Curve", "Follower", "Join", "Schedule", "VehicleState", "curve_from_trajectory"]
+__all__ = ["Curve", "Follower", "Join", "Schedule", "VehicleState", "arrival_stamps_ns", "curve_from_trajectory"]

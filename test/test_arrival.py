@@ -110,6 +110,18 @@ def test_reachable_deadline_gives_speed_times_time(seconds, speed, objective):
     assert c.plan is p and c.replans == 0
 
 
+def test_stamps_beyond_int64_are_refused_not_wrapped():
+    """A pose due more than 292 years after ROS time 0 has no int64 stamp: refused, naming it (before: numpy's
+    cast gave -2**63, a stamp in the past)."""
+    c = controller(deadline_s=30.0)
+    p = c.start(START, T0)
+    check_plan(c, p, START)
+    assert p.stamps_ns([p.path.length]).tolist() == [T0 + round(p.path.length / p.speed * NS_PER_S)]
+    with pytest.raises(InvalidInputError, match="int64") as info:
+        p.stamps_ns([0.0, 1e12])  # 1e12 m at 1 m/s: 1e21 ns
+    assert info.value.name == "stamps"
+
+
 @pytest.mark.parametrize("goal, deadline_s, which", [
     (GOAL, 15.0, "shortest"),  # L = 15 < l_m
     (GAP_GOAL, 4.0, "below"),  # in the Oc gap, nearer its lower end 3.392

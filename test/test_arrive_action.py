@@ -284,6 +284,33 @@ def test_odometry_arriving_within_the_wait_starts_the_goal(ros: RosEnv) -> None:
         v.close()
 
 
+def test_each_odometry_is_validated_once_while_following(vehicle: Vehicle, monkeypatch) -> None:
+    """The node converts and checks an odometry's pose once, when it takes the message in (before: the follower
+    converted it again, and the goal's acceptance once more)."""
+    from ccc_planner.ros import convert
+
+    vehicle.at(START)
+    vehicle.wait_odometry()
+    counts = {"accepted": 0, "converted": 0}
+    accept, pose_from_msg = vehicle.node.odometry.accept, convert.pose_from_msg
+
+    def counting_accept(msg, following):
+        counts["accepted"] += 1
+        return accept(msg, following)
+
+    def counting_pose_from_msg(msg, name):
+        counts["converted"] += name == "odom.pose.pose"
+        return pose_from_msg(msg, name)
+
+    monkeypatch.setattr(vehicle.node.odometry, "accept", counting_accept)
+    monkeypatch.setattr(convert, "pose_from_msg", counting_pose_from_msg)
+    handle = vehicle.send(deadline_ns=vehicle.t_ns + 9 * NS)
+    vehicle.drive(1, every=10)
+    status, result = vehicle.result(handle)
+    assert status == GoalStatus.STATUS_SUCCEEDED and result.error_code == R.NONE, result.error_msg
+    assert counts["accepted"] > 10 and counts["converted"] == counts["accepted"], counts
+
+
 def test_cancel_stops_and_clears_the_path(vehicle: Vehicle) -> None:
     vehicle.at(START)
     vehicle.wait_odometry()

@@ -270,6 +270,52 @@ def test_invalid_arrays():
     assert info.value.name == "goals[0]"
 
 
+def _hypot_disagreements(count: int) -> list[tuple[float, float]]:
+    """Offsets (dx, dy) whose ``np.hypot`` and ``math.hypot`` differ (by an ulp), from a fixed random sequence."""
+    rng, found = np.random.default_rng(7), []
+    while len(found) < count:
+        dx, dy = rng.uniform(0.1, 10.0, 2).tolist()
+        if float(np.hypot(dx, dy)) != math.hypot(dx, dy):
+            found.append((dx, dy))
+    return found
+
+
+def _radius_at(distance: float) -> float:
+    """The r_min (m) whose largest supported start-goal distance ``MAX_LENGTH_RATIO * r_min`` is ``distance``."""
+    from ccc_planner.geometry import MAX_LENGTH_RATIO
+
+    r = distance / MAX_LENGTH_RATIO
+    while MAX_LENGTH_RATIO * r > distance:
+        r = math.nextafter(r, 0.0)
+    while MAX_LENGTH_RATIO * math.nextafter(r, math.inf) <= distance:
+        r = math.nextafter(r, math.inf)
+    return r
+
+
+def test_arrays_refuse_exactly_the_pairs_reachable_lengths_refuses_at_the_distance_bound():
+    """A start-goal distance at ``MAX_LENGTH_RATIO x r_min`` to the ulp, where ``np.hypot`` and ``math.hypot``
+    round differently: the vectorised check agrees with the scalar one on every pair (it once decided with
+    np.hypot), and a pair it passes does not hide a later one outside the range."""
+    for dx, dy in _hypot_disagreements(6):
+        for distance in (float(np.hypot(dx, dy)), math.hypot(dx, dy)):
+            r = _radius_at(distance)
+            start, goal = (0.0, 0.0, 0.0), (dx, dy, 0.0)
+            try:
+                reachable_lengths(start, goal, r)
+                scalar = None
+            except InvalidInputError as exc:
+                scalar = exc.name
+            try:
+                reachable_intervals(np.array([start]), np.array([goal]), r)
+                vectorised = None
+            except InvalidInputError as exc:
+                vectorised = exc.name
+            assert vectorised == scalar, (dx, dy, r)
+            with pytest.raises(InvalidInputError) as info:  # the second pair's r_min is below the range
+                reachable_intervals(np.array([start, start]), np.array([goal, goal]), np.array([r, 1e-200]))
+            assert info.value.name == ("r_min" if scalar is None else scalar)
+
+
 # ----------------------------------------------------------------------------------------------
 # properties
 

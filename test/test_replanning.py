@@ -11,10 +11,10 @@ import math
 import numpy as np
 import pytest
 from cases import reachable_cases
+from replan_cases import family_reaches, point_on
 from validator import assert_valid_path, check_path
 
 from ccc_planner import plan, plan_all, reachable_lengths
-from ccc_planner.ccc import family_geometry, member_lengths, middle_curvature
 from ccc_planner.continuation import plan_continuous
 from ccc_planner.errors import InvalidInputError, UnreachableLengthError
 from ccc_planner.replanning import (
@@ -32,31 +32,6 @@ EX1 = ((-3.0, 1.0, math.pi / 4), (0.0, 0.0, 0.0))
 def assert_valid(path, start, goal, length, r_min):
     problems = check_path(path, start, goal, length, r_min)
     assert not problems, problems
-
-
-def point_on(path, s: float) -> tuple[float, float, float]:
-    """The pose ``s`` metres along ``path`` (independent of the module: walks the segments)."""
-    for seg in path.segments:
-        if s <= seg.length:
-            p = seg.pose_at(s)
-            return (p.x, p.y, p.theta)
-        s -= seg.length
-    return tuple(path.end_pose)
-
-
-def family_reaches(start, goal, length, r_min, reference) -> bool:
-    """Independent of the module: a sign change of l(k) - length with |r2| >= r_min between neighbours of a
-    4 000-point grid on the reference's branch, for its terminal radii (jumps of 2 pi |r| excluded)."""
-    family = family_of(reference)
-    g = family_geometry(np.array(start), np.array(goal), np.array(reference.r1), np.array(reference.r3))
-    lo = -0.5 * math.pi if family[2] == "right" else 0.5 * math.pi
-    k = np.linspace(lo, lo + math.pi, 4002)[1:-1]
-    lengths = member_lengths(g, k)[0]
-    ok = (middle_curvature(g, k) * r_min <= 1.0 + 1e-12) & np.isfinite(lengths)
-    f = lengths - length
-    change = ok[:-1] & ok[1:] & (np.sign(f[:-1]) * np.sign(f[1:]) <= 0)
-    change &= np.abs(lengths[1:] - lengths[:-1]) < math.pi * min(abs(reference.r1), abs(reference.r3))
-    return bool(change.any())
 
 
 def test_remainder_is_the_rest_of_the_path():

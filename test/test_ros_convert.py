@@ -284,3 +284,55 @@ def test_unexpected_errors_log_the_traceback_once_per_place() -> None:
     assert "Traceback" in lines[0] and "ValueError: seconds must not be negative" in lines[0]
     assert "Traceback" not in lines[1] and "2 times" in lines[1] and "3 times" in lines[2]
     assert "Traceback" in lines[3] and "KeyError" in lines[3]
+
+
+# --------------------------------------------------------------------------- time stamps
+
+
+def test_a_time_fits_builtin_time_to_the_nanosecond() -> None:
+    """One check of "fits a builtin_interfaces/Time" (int32 sec): [0, 2**31 s), exact in integer nanoseconds."""
+    end = 2**31 * 10**9
+    assert convert.fits_time_msg(0) and convert.fits_time_msg(end - 1) and convert.fits_time_msg(float(end - 2**10))
+    assert not (convert.fits_time_msg(-1) or convert.fits_time_msg(end) or convert.fits_time_msg(math.inf))
+    with pytest.raises(InvalidInputError, match="2147483647 s and 999999999 ns") as info:
+        convert.checked_stamp_ns(end, "deadline", 7, "the deadline", "give an earlier one")
+    assert info.value.name == "deadline" and info.value.value == 7 and str(info.value).endswith("give an earlier one")
+
+
+def test_an_arrival_time_whose_stamp_fits_is_accepted_up_to_the_last_nanosecond() -> None:
+    """Before: the arrival stamp was compared in whole seconds, so an arrival 0.5 s before the end of
+    builtin_interfaces/Time (a stamp with sec = 2**31 - 1) was refused although it fits."""
+    from ccc_planner.ros import planning
+
+    start = TimeMsg(sec=2**31 - 10, nanosec=0)
+    assert planning.desired_length_of(planning.Target("time", 9.5), 2.0, start) == 19.0
+    for seconds in (10.0, 1e300):
+        with pytest.raises(InvalidInputError, match="must be at most 2147483647 s") as info:
+            planning.desired_length_of(planning.Target("time", seconds), 2.0, start)
+        assert info.value.name == "desired_arrival_time"
+
+
+@pytest.mark.parametrize("serialized", [False, True])
+def test_an_arrival_plan_is_stamped_at_its_own_speed(serialized: bool) -> None:
+    """The Path of an arrival plan is stamped by the plan's rule (ArrivalPlan.stamps_ns: its start and its speed),
+    not by the node's speed parameter of the moment (before: cfg.speed, so a speed changed during a mission
+    stamped the plan's poses for another speed than the plan's)."""
+    from validator import assert_valid_path
+
+    from ccc_planner.arrival import ArrivalController, ArrivalSettings
+    from ccc_planner.ros.parameters import Config
+    from ccc_planner.ros.planning import scheduled_outputs, stamp_ns, time_msg
+    from ccc_planner.sampling import sample_trajectory
+
+    start, goal, t0 = (-3.0, 1.0, math.pi / 4), (0.0, 0.0, 0.0), 100 * 10**9
+    controller = ArrivalController(Pose(*goal), t0 + 20 * 10**9, ArrivalSettings(r_min=1.0, speed=1.0))
+    plan = controller.start(Pose(*start), t0)
+    assert_valid_path(plan.path, start, goal, plan.desired_length, 1.0)
+    cfg = Config(r_min=1.0, path_resolution=0.05, global_frame="", objective="paper", clear_on_failure=True,
+                 speed=2.0)
+    outputs = scheduled_outputs(plan, "map", time_msg(t0), cfg, serialized)
+    path = deserialize_message(outputs.path, Path) if serialized else outputs.path
+    stamps = [stamp_ns(pose.header.stamp) for pose in path.poses]
+    s = sample_trajectory(plan.path, cfg.path_resolution).s
+    assert stamps == plan.stamps_ns(s).tolist() and len(stamps) == outputs.pose_count
+    assert stamps[0] == t0 and stamps[-1] == t0 + 20 * 10**9  # the deadline: length = 1 m/s x 20 s

@@ -118,6 +118,31 @@ def test_nearest_point_is_nearest(x, y):
     assert math.dist(found[:2], (x, y)) <= np.min(np.hypot(px - x, py - y)) + 1e-9
 
 
+@settings(max_examples=40, deadline=None)
+@given(st.floats(-3.0, 9.0), st.floats(-3.0, 9.0))
+@example(6.088, 7.151)  # beyond the centre of the last arc: the foot point's Newton steps once stopped at a grid point
+@example(5.049, -0.22)
+def test_nearest_point_is_nearest_beyond_a_centre_of_curvature(x, y):
+    traj = planned((0.0, 0.0, 0.0), (6.0, 4.0, 0.0), 8.0)
+    curve = curve_from_trajectory(traj)
+    s = curve.nearest(x, y)
+    px, py, _, _ = curve.poses_at(np.linspace(0.0, traj.length, 20001))
+    found, _ = curve.pose_at(s)
+    assert math.dist(found[:2], (x, y)) <= np.min(np.hypot(px - x, py - y)) + 1e-9
+
+
+def test_foot_point_stays_in_its_bracket_and_is_a_foot():
+    traj = planned()
+    curve = curve_from_trajectory(traj)
+    for s_true in np.linspace(0.5, traj.length - 0.5, 9):
+        on, _ = curve.pose_at(s_true)
+        x, y = on.x - 0.01 * math.sin(on.theta), on.y + 0.01 * math.cos(on.theta)  # 1 cm left of the path
+        s = curve.foot_point(x, y, s_true + 0.2, s_true - 0.3, s_true + 0.3)
+        assert abs(s - s_true) <= 1e-9
+        clamped = curve.foot_point(x, y, s_true + 0.2, s_true + 0.1, s_true + 0.3)  # the foot lies below the bracket
+        assert clamped == pytest.approx(s_true + 0.1, abs=1e-12)
+
+
 # --------------------------------------------------------------------------- schedule and disturbances
 
 

@@ -43,8 +43,8 @@ from ccc_planner.arrival import ArrivalStatus, Outcome
 from ccc_planner.errors import InvalidInputError
 from ccc_planner.geometry import wrap_to_pi
 from ccc_planner.ros import convert
-from ccc_planner.ros.following import ArrivalFollower
-from ccc_planner.ros.planning import MAX_STAMP_SECONDS, PLANNING_ERRORS, checked_time_ns, stamp_ns, time_msg
+from ccc_planner.ros.following import ArrivalFollower, OdometryReading
+from ccc_planner.ros.planning import PLANNING_ERRORS, checked_time_ns, stamp_ns, time_msg
 
 if TYPE_CHECKING:
     from ccc_planner.ros.node import CCCPlannerNode
@@ -203,7 +203,7 @@ class ArriveAction:
             mission = Mission(handle, request.goal, self._deadline_ns(request), request.objective
                               or self._node.config.objective)
             follower = ArrivalFollower(self._node, mission.goal, mission.deadline_ns, mission.objective, "~/arrive")
-            odom = self._node.latest_odometry
+            odom = self._node.latest_reading
             if odom is not None:  # a goal in another frame than the odometry's preempts nothing either
                 follower.vehicle_pose(odom)
         except PLANNING_ERRORS as exc:
@@ -240,12 +240,11 @@ class ArriveAction:
             raise InvalidInputError("time_to_arrive", duration_ns / 1e9,
                                     "needs a running clock (it reads 0: no /clock yet, and no stamped odometry); "
                                     "give an absolute deadline")
-        if now + duration_ns >= (MAX_STAMP_SECONDS + 1) * 1_000_000_000:
-            raise InvalidInputError("time_to_arrive", duration_ns / 1e9, f"puts the deadline after the last time "
-                                    f"builtin_interfaces/Time holds ({MAX_STAMP_SECONDS} s); now is {now / 1e9:.9g} s")
+        convert.checked_stamp_ns(now + duration_ns, "time_to_arrive", duration_ns / 1e9,
+                                 "the deadline (now + time_to_arrive)", f"now is {now / 1e9:.9g} s")
         return now + duration_ns
 
-    def _start(self, mission: Mission, follower: ArrivalFollower, odom: PoseStamped) -> None:
+    def _start(self, mission: Mission, follower: ArrivalFollower, odom: OdometryReading) -> None:
         try:
             follower.start(odom)
         except PLANNING_ERRORS as exc:
@@ -262,7 +261,7 @@ class ArriveAction:
             timeout = self._node.config.odometry_timeout
             self._end(mission, Result.NO_ODOMETRY, f"no odometry on {self._node.odometry_topic} within {timeout:g} s")
 
-    def on_odometry(self, odom: PoseStamped) -> None:
+    def on_odometry(self, odom: OdometryReading) -> None:
         """Start the goal waiting for odometry, or update the one under way (feedback, outcome)."""
         mission = self.mission
         if mission is None:
@@ -344,7 +343,7 @@ class ArriveAction:
 
     def _status_now(self, mission: Mission) -> ArrivalStatus | None:
         """A status of the last odometry when the controller has given none yet (errors against the goal)."""
-        odom = self._node.latest_odometry
+        odom = self._node.latest_reading
         if odom is None or mission.follower is None:
             return None
         try:

@@ -66,6 +66,30 @@ ERROR_FRAME_MISMATCH = ComputePath.Response.FRAME_MISMATCH
 ERROR_INFEASIBLE_LENGTH = ComputePath.Response.INFEASIBLE_LENGTH
 #: ``~/plan_fleet`` only: no common arrival time in the window.
 ERROR_INFEASIBLE_TIME = PlanFleet.Response.INFEASIBLE_TIME
+#: builtin_interfaces/Time (and Duration) holds int32 seconds: the latest representable stamp, in whole seconds.
+MAX_STAMP_SECONDS = 2**31 - 1
+#: The first integer nanosecond time a builtin_interfaces/Time cannot hold (2**31 s).
+STAMP_END_NS = (MAX_STAMP_SECONDS + 1) * 1_000_000_000
+#: The times a builtin_interfaces/Time (or Duration) holds, as the refusals word it.
+TIME_MSG_RANGE = f"at most {MAX_STAMP_SECONDS} s and 999999999 ns, not negative"
+
+
+def fits_time_msg(ns: int | float) -> bool:
+    """Whether nanoseconds ``ns`` (a ROS time or a duration; integer, or a float for a check before the exact
+    stamps exist) fit a builtin_interfaces/Time (or Duration): 0 <= ns < 2**31 s (int32 sec, nanosec below 1e9)."""
+    return 0 <= ns < STAMP_END_NS
+
+
+def checked_stamp_ns(ns: int | float, name: str, value: object, what: str, hint: str = "") -> None:
+    """Refuse a time ``ns`` (nanoseconds) that does not fit a builtin_interfaces/Time (:func:`fits_time_msg`).
+
+    Raises:
+        InvalidInputError: naming ``name`` and ``value``: ``what`` (e.g. "the arrival stamp") at ``ns`` must be
+            ``TIME_MSG_RANGE`` to fit builtin_interfaces/Time, then ``hint`` (what to change), if any.
+    """
+    if not fits_time_msg(ns):
+        raise InvalidInputError(name, value, f"{what} ({ns / 1e9:.9g} s) must be {TIME_MSG_RANGE} to fit "
+                                             f"builtin_interfaces/Time{'; ' + hint if hint else ''}")
 
 
 class FrameMismatchError(InvalidInputError):

@@ -18,7 +18,6 @@ from builtin_interfaces.msg import Time as TimeMsg
 from nav_msgs.msg import Path
 from std_msgs.msg import Header
 
-from ccc_planner.errors import InvalidInputError
 from ccc_planner.ros import convert
 
 if TYPE_CHECKING:
@@ -44,8 +43,9 @@ def path_from_samples(samples: Samples, header: Header, pose_stamps_ns: np.ndarr
     else:
         stamps = np.asarray(pose_stamps_ns, dtype=np.int64)
         sec, nanosec = stamps // 1_000_000_000, stamps % 1_000_000_000
-        if n and not (sec.min() >= -(2**31) and sec.max() < 2**31):
-            raise InvalidInputError("pose stamps", f"{sec.min()}..{sec.max()} s", "must fit a builtin_interfaces/Time")
+        if n:
+            for which, ns in (("earliest", int(stamps.min())), ("latest", int(stamps.max()))):
+                convert.checked_stamp_ns(ns, "pose stamps", f"{sec.min()}..{sec.max()} s", f"the {which} pose stamp")
     head = struct.pack("<iII", header.stamp.sec, header.stamp.nanosec, len(frame)) + frame
     head += b"\0" * (-len(head) % 4) + struct.pack("<I", n)
     # a PoseStamped: stamp, frame id, padding to 8 bytes (offsets count from after the encapsulation), 7 float64

@@ -25,8 +25,9 @@ from ccc_planner.errors import InvalidInputError
 from ccc_planner.fleet import FleetPlan, FleetVehicle, plan_fleet
 from ccc_planner.ros import convert
 from ccc_planner.ros.parameters import Config
-from ccc_planner.ros.planning import MAX_PATH_POSES, MAX_STAMP_SECONDS, stamp_ns, time_msg
-from ccc_planner.sampling import arrival_times, sample_trajectory
+from ccc_planner.ros.planning import MAX_PATH_POSES, stamp_ns, time_msg
+from ccc_planner.sampling import sample_trajectory
+from ccc_planner.tracking import arrival_stamps_ns
 
 #: Most vehicles one request may hold (one request must not take the node down).
 MAX_FLEET_VEHICLES = 1000
@@ -170,13 +171,10 @@ def path_step(plan: FleetPlan, resolution: float) -> float:
 def _check_stamps_fit(plan: FleetPlan, departure_ns: int) -> None:
     """The last pose stamp of every Path (t0 + T + offset) must fit builtin_interfaces/Time."""
     index = int(np.argmax(plan.arrival_times))
-    last = departure_ns / 1e9 + plan.arrival_times[index]
-    if last > MAX_STAMP_SECONDS:
-        raise InvalidInputError(
-            f"{vehicle_label(index, plan.ids[index])} arrival stamp", last,
-            f"t0 {departure_ns / 1e9:.9g} s + arrival time {plan.arrival_times[index]:.9g} s must fit "
-            f"builtin_interfaces/Time (at most {MAX_STAMP_SECONDS} s)",
-        )
+    arrival = plan.arrival_times[index]
+    convert.checked_stamp_ns(departure_ns + arrival * 1e9, f"{vehicle_label(index, plan.ids[index])} arrival stamp",
+                             departure_ns / 1e9 + arrival,
+                             f"t0 {departure_ns / 1e9:.9g} s + arrival time {arrival:.9g} s")
 
 
 def fill_plan_fleet(fleet: FleetRequest, response: PlanFleet.Response, cfg: Config, stamp: TimeMsg) -> None:
@@ -191,8 +189,7 @@ def fill_plan_fleet(fleet: FleetRequest, response: PlanFleet.Response, cfg: Conf
     paths = []
     for traj, speed in zip(plan.paths, plan.speeds):
         samples = sample_trajectory(traj, step)
-        seconds = arrival_times(samples, speed)
-        stamps = departure_ns + np.rint(seconds * 1e9).astype(np.int64)
+        stamps = arrival_stamps_ns(samples.s, speed, departure_ns)
         paths.append(convert.path_from_samples(samples, header, [time_msg(int(ns)) for ns in stamps]))
     response.departure = time_msg(departure_ns)
     response.arrival_time = float(plan.arrival_time)

@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -47,6 +48,15 @@ ODOMETRY_QOS = QoSProfile(
 def odometry_pose(msg: Odometry) -> PoseStamped:
     """The pose of an odometry message, stamped and framed by its header (``child_frame_id`` is ignored)."""
     return PoseStamped(header=msg.header, pose=msg.pose.pose)
+
+
+@dataclass(frozen=True)
+class OdometryReading:
+    """An odometry message the node accepted (:class:`ccc_planner.ros.odometry.OdometryIntake`): its stamped pose
+    and the vehicle's pose (x m, y m, heading rad) validated from it, once (:func:`convert.pose_from_msg`)."""
+
+    stamped: PoseStamped
+    pose: Pose
 
 
 def arrival_settings(cfg: Config) -> ArrivalSettings:
@@ -85,24 +95,25 @@ class ArrivalFollower:
         self.last_status: ArrivalStatus | None = None
         self._logged = -math.inf  # steady-clock s of the last plan logged at INFO / WARN
 
-    def vehicle_pose(self, odom: PoseStamped) -> Pose:
-        """The vehicle's pose of an odometry (its frame must be the goal's)."""
-        if odom.header.frame_id != self.frame:
-            raise convert.FrameMismatchError("odom.header.frame_id", odom.header.frame_id,
+    def vehicle_pose(self, odom: OdometryReading) -> Pose:
+        """The vehicle's pose of an accepted odometry (its frame must be the goal's)."""
+        frame = odom.stamped.header.frame_id
+        if frame != self.frame:
+            raise convert.FrameMismatchError("odom.header.frame_id", frame,
                                              f"the goal is in frame {self.frame!r}; transforming is not supported")
-        return convert.pose_from_msg(odom.pose, "odom.pose.pose")
+        return odom.pose
 
-    def start(self, odom: PoseStamped) -> ArrivalPlan:
-        """The first plan, from the odometry pose ``odom``; published."""
-        plan = self.controller.start(self.vehicle_pose(odom), self._node.time_of(odom))
-        self._publish(plan, odom)
+    def start(self, odom: OdometryReading) -> ArrivalPlan:
+        """The first plan, from the odometry ``odom``; published."""
+        plan = self.controller.start(self.vehicle_pose(odom), self._node.time_of(odom.stamped))
+        self._publish(plan, odom.stamped)
         return plan
 
-    def update(self, odom: PoseStamped) -> ArrivalStatus:
+    def update(self, odom: OdometryReading) -> ArrivalStatus:
         """Compare the vehicle with the plan; a replan is published. Tells ``on_status``."""
-        status = self.controller.update(self.vehicle_pose(odom), self._node.time_of(odom))
+        status = self.controller.update(self.vehicle_pose(odom), self._node.time_of(odom.stamped))
         if status.plan is not None:
-            self._publish(status.plan, odom)
+            self._publish(status.plan, odom.stamped)
         self.last_status = status
         if status.outcome is not None:
             level = DiagnosticStatus.OK if status.outcome is Outcome.ARRIVED else DiagnosticStatus.WARN
@@ -134,7 +145,7 @@ class ArrivalFollower:
         stamp = time_msg(plan.start_ns) if plan.start_ns > 0 else node.output_stamp(odom.header.stamp)
         if stamp is None:  # a clock at 0 and an odometry without stamp: nothing to stamp the plan with
             raise InvalidInputError("odom.header.stamp", 0, "is 0 while the node's clock reads 0 (no /clock)")
-        outputs = scheduled_outputs(plan.path, self.frame, plan.start_ns, stamp, cfg, node.path_as_cdr)
+        outputs = scheduled_outputs(plan, self.frame, stamp, cfg, node.path_as_cdr)
         node.outputs.publish_plan(outputs, self.frame)
         traj = plan.path
         kind = "replanned" if plan.is_replan else "planned"
@@ -158,4 +169,5 @@ class ArrivalFollower:
             node.get_logger().info(text)
 
 
-__all__ = ["ODOMETRY_QOS", "ArrivalFollower", "arrival_settings", "checked_objective", "odometry_pose"]
+__all__ = ["ODOMETRY_QOS", "ArrivalFollower", "OdometryReading", "arrival_settings", "checked_objective",
+           "odometry_pose"]

@@ -57,7 +57,7 @@ from ccc_planner.errors import InvalidInputError
 from ccc_planner.geometry import Pose, wrap_to_pi
 from ccc_planner.ros import convert
 from ccc_planner.ros.feed import EXIT_NO_NODE, OUTPUT_QOS, NoNodeError, absolute_namespace, pose_stamped
-from ccc_planner.ros.planning import MAX_STAMP_SECONDS, stamp_ns, time_msg
+from ccc_planner.ros.planning import stamp_ns, time_msg
 from ccc_planner.ros.runtime import try_shutdown_quietly
 from ccc_planner.tracking import NS_PER_S
 
@@ -248,9 +248,9 @@ class MissionClient:
             self.executor.spin_once(timeout_sec=SPIN_STEP)
         now = self.now_ns()
         deadline_ns = None if relative else now + round(time_to_arrive * NS_PER_S)
-        if deadline_ns is not None and deadline_ns >= (MAX_STAMP_SECONDS + 1) * NS_PER_S:
-            raise InvalidInputError("--time-to-arrive", time_to_arrive, f"puts the deadline after the last time "
-                                    f"builtin_interfaces/Time holds ({MAX_STAMP_SECONDS} s); now is {now / 1e9:.9g} s")
+        if deadline_ns is not None:
+            convert.checked_stamp_ns(deadline_ns, "--time-to-arrive", time_to_arrive,
+                                     "the deadline (now + time to arrive)", f"now is {now / 1e9:.9g} s")
         request = Arrive.Goal(goal=pose_stamped(goal, frame), objective=objective)
         if relative:
             request.time_to_arrive = duration_msg(time_to_arrive)
@@ -543,8 +543,8 @@ def parse_args(argv: Sequence[str]) -> argparse.Namespace:
         value = getattr(args, name)
         if not (math.isfinite(value) and value > 0):
             parser.error(f"--{name.replace('_', '-')} must be a positive number of seconds, got {value}")
-    if args.time_to_arrive > MAX_STAMP_SECONDS:
-        parser.error(f"--time-to-arrive must be at most {MAX_STAMP_SECONDS} s (builtin_interfaces/Duration), got "
+    if not convert.fits_time_msg(args.time_to_arrive * NS_PER_S):
+        parser.error(f"--time-to-arrive must be {convert.TIME_MSG_RANGE} (builtin_interfaces/Duration), got "
                      f"{args.time_to_arrive}")
     if not all(math.isfinite(v) for v in args.goal):
         parser.error(f"--goal must be three finite numbers, got {args.goal}")

@@ -47,7 +47,7 @@ from ccc_planner.errors import InvalidInputError
 from ccc_planner.ros import convert, fast_path
 from ccc_planner.ros.arrive_action import ArriveAction
 from ccc_planner.ros.diagnostics import DIAGNOSTIC_NAME
-from ccc_planner.ros.following import ODOMETRY_QOS
+from ccc_planner.ros.following import ODOMETRY_QOS, OdometryReading
 from ccc_planner.ros.odometry import OdometryIntake
 from ccc_planner.ros.outputs import INPUT_QOS, Outputs
 from ccc_planner.ros.parameters import (
@@ -288,6 +288,12 @@ class CCCPlannerNode(LifecycleNode):
     @property
     def latest_odometry(self) -> PoseStamped | None:
         """The vehicle's latest good odometry pose (see ``odometry.OdometryIntake``)."""
+        latest = self.odometry.latest
+        return None if latest is None else latest.stamped
+
+    @property
+    def latest_reading(self) -> OdometryReading | None:
+        """The latest good odometry with its validated pose (what followers take)."""
         return self.odometry.latest
 
     @property
@@ -304,7 +310,7 @@ class CCCPlannerNode(LifecycleNode):
                 self.topics.follower.update(odom)
             except PLANNING_ERRORS as exc:
                 self.topics.on_follow_error(exc)
-        self.topics.on_odometry(odom)
+        self.topics.on_odometry(odom.stamped)
         self.arrive.on_odometry(odom)
 
 

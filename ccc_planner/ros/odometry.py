@@ -12,12 +12,11 @@ import time
 from typing import TYPE_CHECKING
 
 from diagnostic_msgs.msg import DiagnosticStatus
-from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 
 from ccc_planner.errors import InvalidInputError
 from ccc_planner.ros import convert
-from ccc_planner.ros.following import odometry_pose
+from ccc_planner.ros.following import OdometryReading, odometry_pose
 
 if TYPE_CHECKING:
     from ccc_planner.ros.node import CCCPlannerNode
@@ -30,12 +29,12 @@ ODOMETRY_REFUSAL_PERIOD = 1.0
 
 
 class OdometryIntake:
-    """The latest accepted odometry (``latest``, taken at ``latest_ns``: its stamp, else the clock's now) and
-    the count of refused ones (``refused``)."""
+    """The latest accepted odometry (``latest``, with its pose validated once; taken at ``latest_ns``: its stamp,
+    else the clock's now) and the count of refused ones (``refused``)."""
 
     def __init__(self, node: CCCPlannerNode) -> None:
         self._node = node
-        self.latest: PoseStamped | None = None
+        self.latest: OdometryReading | None = None
         self.latest_ns = 0
         self.refused = 0
         self._reported = -math.inf  # steady-clock s of the last refusal logged and reported
@@ -44,21 +43,21 @@ class OdometryIntake:
         """Forget the vehicle's pose (cleanup)."""
         self.latest, self.latest_ns = None, 0
 
-    def accept(self, msg: Odometry, following: bool) -> PoseStamped | None:
+    def accept(self, msg: Odometry, following: bool) -> OdometryReading | None:
         """The message's pose, now the latest; ``None`` if it is refused (``following``: a stamp before the last
         one is refused too)."""
         odom = odometry_pose(msg)
         odom_ns = self._node.time_of(odom)
         try:
-            convert.pose_from_msg(odom.pose, "odom.pose.pose")
+            pose = convert.pose_from_msg(odom.pose, "odom.pose.pose")
             if following and self.latest is not None and odom_ns < self.latest_ns:
                 raise InvalidInputError("odom.header.stamp", odom_ns / 1e9, "is earlier than the last odometry's "
                                         f"{self.latest_ns / 1e9:.9f} s (reordered or from another clock)")
         except InvalidInputError as exc:
             self._refuse(exc)
             return None
-        self.latest, self.latest_ns = odom, odom_ns
-        return odom
+        self.latest, self.latest_ns = OdometryReading(odom, pose), odom_ns
+        return self.latest
 
     def _refuse(self, exc: InvalidInputError) -> None:
         self.refused += 1

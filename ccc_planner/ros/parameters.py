@@ -18,14 +18,14 @@ from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, Paramete
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from ccc_planner import OBJECTIVES
-from ccc_planner.arrival import ArrivalSettings
+from ccc_planner.arrival import FIRST_OBJECTIVES, ArrivalSettings
 from ccc_planner.errors import InvalidInputError
 from ccc_planner.ros import convert
 
-#: Objectives of the ``objective`` parameter: the core's, and the paper's continuous deformation.
-#: (``nearest`` needs a previous path, so only ``~/compute_path`` requests name it, with a ``reference``.)
-PARAMETER_OBJECTIVES = (*OBJECTIVES, "continuous")
+#: Objectives of the ``objective`` parameter: the core's, and the paper's continuous deformation (those of an
+#: arrival's first plan, :data:`ccc_planner.arrival.FIRST_OBJECTIVES`). (``nearest`` needs a previous path, so
+#: only ``~/compute_path`` requests name it, with a ``reference``.)
+PARAMETER_OBJECTIVES = FIRST_OBJECTIVES
 #: Objectives a ``~/compute_path`` request or an ``~/arrive`` goal may name.
 REQUEST_OBJECTIVES = (*PARAMETER_OBJECTIVES, "nearest")
 #: Values of the ``start_source`` parameter.

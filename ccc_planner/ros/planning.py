@@ -8,7 +8,9 @@ service error codes with :func:`ccc_planner.ros.convert.error_code`.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from builtin_interfaces.msg import Time as TimeMsg
@@ -24,13 +26,15 @@ from ccc_planner.errors import InvalidInputError, UnreachableLengthError
 from ccc_planner.geometry import Pose, Trajectory
 from ccc_planner.ros import convert, fast_path
 from ccc_planner.ros.parameters import REQUEST_OBJECTIVES, Config
-from ccc_planner.sampling import arrival_times, sample_trajectory
+from ccc_planner.sampling import sample_trajectory
+from ccc_planner.tracking import arrival_stamps_ns
+
+if TYPE_CHECKING:
+    from ccc_planner.arrival import ArrivalPlan
 
 #: A Path holds at most this many poses; longer paths are sampled more coarsely (and the
 #: diagnostic says so) so that a huge desired length cannot exhaust memory.
 MAX_PATH_POSES = 50_000
-#: builtin_interfaces/Time holds int32 seconds: the latest representable stamp, in seconds.
-MAX_STAMP_SECONDS = 2**31 - 1
 #: The refusals of a planning request (anything else is a bug, reported as UNKNOWN).
 PLANNING_ERRORS = (InvalidInputError, UnreachableLengthError)
 
@@ -96,13 +100,10 @@ def desired_length_of(target: Target, speed: float, start_stamp: TimeMsg | None 
     if target.kind != "time":
         return convert.positive_finite(target.value, "desired_length", "m")
     seconds = convert.positive_finite(target.value, "desired_arrival_time", "s")
-    start_s = 0 if start_stamp is None else stamp_ns(start_stamp) / 1e9
-    if start_s + seconds > MAX_STAMP_SECONDS:
-        raise InvalidInputError(
-            "desired_arrival_time", target.value,
-            f"the arrival stamp (start stamp {start_s:.9g} s + time) must fit builtin_interfaces/Time "
-            f"(at most {MAX_STAMP_SECONDS} s)",
-        )
+    start_ns = 0 if start_stamp is None else stamp_ns(start_stamp)
+    # in float nanoseconds (inf for 1e300 s): a check before planning; the Path's own stamps are checked exactly
+    convert.checked_stamp_ns(start_ns + seconds * 1e9, "desired_arrival_time", target.value,
+                             f"the arrival stamp (start stamp {start_ns / 1e9:.9g} s + time)")
     return speed * seconds
 
 
@@ -143,57 +144,70 @@ def plan_request(start: PoseStamped, goal: PoseStamped, target: Target, cfg: Con
     return PlanResult(traj, frame, reach, target, start.header.stamp)
 
 
-def path_message(
-    result: PlanResult, header: Header, cfg: Config, serialized: bool = False
-) -> tuple[Path | bytes, int, float | None]:
+def sampled_path(traj: Trajectory, header: Header, cfg: Config, serialized: bool = False,
+                 stamps_of: Callable[[np.ndarray], np.ndarray] | None = None) -> tuple[Path | bytes, int, float | None]:
     """Sampled Path (as CDR bytes if ``serialized``), its pose count, and the coarsened step (metres) if
-    MAX_PATH_POSES forced one. In arrival-time mode each pose is stamped with its arrival time at ``speed``."""
-    traj = result.trajectory
+    MAX_PATH_POSES forced one. With ``stamps_of`` each pose is stamped ``stamps_of(its arc lengths, m)`` (int64 ns),
+    else with ``header``'s stamp."""
     step = cfg.path_resolution
     coarsened = None
     if traj.length / step > MAX_PATH_POSES - 4:  # grid points + the two joins + the end
         step = coarsened = traj.length / (MAX_PATH_POSES - 4)
     samples = sample_trajectory(traj, step)
-    stamps_ns = None
+    stamps = None if stamps_of is None else stamps_of(samples.s)
+    if serialized:
+        return fast_path.path_from_samples(samples, header, stamps), len(samples.s), coarsened
+    pose_stamps = None if stamps is None else [time_msg(ns) for ns in stamps.tolist()]
+    return convert.path_from_samples(samples, header, pose_stamps), len(samples.s), coarsened
+
+
+def path_message(
+    result: PlanResult, header: Header, cfg: Config, serialized: bool = False
+) -> tuple[Path | bytes, int, float | None]:
+    """:func:`sampled_path` of a plan. In arrival-time mode each pose is stamped with its arrival time at ``speed``
+    from the start stamp (the header's if that is 0): :func:`ccc_planner.tracking.arrival_stamps_ns`."""
+    stamps_of = None
     if result.target.kind == "time":
         t0 = stamp_ns(result.start_stamp) or stamp_ns(header.stamp)
-        stamps_ns = [t0 + round(seconds * 1e9) for seconds in arrival_times(samples, cfg.speed).tolist()]
-        if stamps_ns and stamps_ns[-1] >= (MAX_STAMP_SECONDS + 1) * 1_000_000_000:
-            raise InvalidInputError(
-                "desired_arrival_time", result.target.value,
-                f"the arrival stamp must fit builtin_interfaces/Time (at most {MAX_STAMP_SECONDS} s)",
-            )
-    if serialized:
-        stamps = None if stamps_ns is None else np.array(stamps_ns, dtype=np.int64)
-        return fast_path.path_from_samples(samples, header, stamps), len(samples.s), coarsened
-    pose_stamps = None if stamps_ns is None else [time_msg(ns) for ns in stamps_ns]
-    return convert.path_from_samples(samples, header, pose_stamps), len(samples.s), coarsened
+
+        def stamps_of(s: np.ndarray) -> np.ndarray:
+            stamps = arrival_stamps_ns(s, cfg.speed, t0)
+            convert.checked_stamp_ns(int(stamps[-1]), "desired_arrival_time", result.target.value, "the arrival stamp")
+            return stamps
+
+    return sampled_path(result.trajectory, header, cfg, serialized, stamps_of)
+
+
+def _outputs(traj: Trajectory, header: Header, path: Path | bytes, count: int, coarsened: float | None) -> PlanOutputs:
+    return PlanOutputs(
+        path=path,
+        pose_count=count,
+        markers=convert.markers_from_trajectory(traj, header),
+        trajectory=convert.trajectory_to_msg(traj, header),
+        coarsened_step=coarsened,
+    )
 
 
 def plan_outputs(result: PlanResult, stamp: TimeMsg, cfg: Config, serialized: bool) -> PlanOutputs:
     """Build every output message of a plan (nothing is published if one of them fails)."""
     header = Header(frame_id=result.frame, stamp=stamp)
-    path, count, coarsened = path_message(result, header, cfg, serialized=serialized)
-    return PlanOutputs(
-        path=path,
-        pose_count=count,
-        markers=convert.markers_from_trajectory(result.trajectory, header),
-        trajectory=convert.trajectory_to_msg(result.trajectory, header),
-        coarsened_step=coarsened,
-    )
+    return _outputs(result.trajectory, header, *path_message(result, header, cfg, serialized=serialized))
 
 
-def scheduled_outputs(traj: Trajectory, frame: str, start_ns: int, stamp: TimeMsg, cfg: Config,
-                      serialized: bool) -> PlanOutputs:
-    """The output messages of a path the vehicle starts at ``start_ns`` (ns of ROS time): each Path pose
-    stamped with the time it is due, ``start_ns`` + s / ``speed``; the header stamped ``stamp``."""
-    seconds = max(float(traj.length), 0.0) / cfg.speed
-    arrival_s = start_ns / 1e9 + seconds
-    if arrival_s >= MAX_STAMP_SECONDS + 1:
-        raise InvalidInputError("the plan's arrival time", arrival_s, f"must fit builtin_interfaces/Time (at most "
-                                f"{MAX_STAMP_SECONDS} s): give an earlier deadline")
-    result = PlanResult(traj, frame, (), Target("time", seconds), time_msg(start_ns))
-    return plan_outputs(result, stamp, cfg, serialized)
+def scheduled_outputs(plan: ArrivalPlan, frame: str, stamp: TimeMsg, cfg: Config, serialized: bool) -> PlanOutputs:
+    """The output messages of an arrival plan: each Path pose stamped with the time it is due,
+    :meth:`ccc_planner.arrival.ArrivalPlan.stamps_ns` (``start_ns`` + s / the plan's speed); the header stamped
+    ``stamp``."""
+
+    def stamps_of(s: np.ndarray) -> np.ndarray:
+        stamps = plan.stamps_ns(s)
+        last = int(stamps[-1])
+        convert.checked_stamp_ns(last, "the plan's arrival time", last / 1e9, "the arrival stamp",
+                                 "give an earlier deadline")
+        return stamps
+
+    header = Header(frame_id=frame, stamp=stamp)
+    return _outputs(plan.path, header, *sampled_path(plan.path, header, cfg, serialized, stamps_of))
 
 
 def fill_compute_path(

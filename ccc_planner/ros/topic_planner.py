@@ -131,7 +131,7 @@ class TopicPlanner:
         self.stop_following()
         try:
             if self.target.kind == "deadline" and cfg.start_source == "odometry":
-                self._follow(start, self.goal, self.target, cfg)
+                self._follow(self.goal, self.target, cfg)
                 return
             result = plan_request(start, self.goal, self._timed_target(start, stamp), cfg, cfg.objective)
             outputs = plan_outputs(result, stamp, cfg, serialized=node.path_as_cdr)
@@ -162,13 +162,15 @@ class TopicPlanner:
                                     "stamp, or now if that is 0)")
         return Target("time", seconds)
 
-    def _follow(self, start: PoseStamped, goal: PoseStamped, target: Target, cfg: Config) -> None:
-        """Follow the vehicle to the goal by the deadline (odometry mode)."""
+    def _follow(self, goal: PoseStamped, target: Target, cfg: Config) -> None:
+        """Follow the vehicle to the goal by the deadline from the latest odometry (odometry mode)."""
+        odom = self._node.latest_reading
+        assert odom is not None  # the departure in odometry mode
         follower = ArrivalFollower(self._node, goal, int(target.value), cfg.objective, "arrival_deadline")
         self._node.claim_following(self.stop_following)
         follower.on_status = self._on_follow_status
         self.follower = follower
-        follower.start(start)
+        follower.start(odom)
 
     def _on_follow_status(self, status: ArrivalStatus) -> None:
         if status.outcome is not None and self.follower is not None:
