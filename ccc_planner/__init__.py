@@ -13,6 +13,7 @@ a Dubins vehicle": one module per idea --
 * :mod:`ccc_planner.batch`        many queries at once (optionally on a Dask cluster)
 * :mod:`ccc_planner.arrival`      arriving on time: replanning on odometry towards a deadline
 * :mod:`ccc_planner.fleet`        common arrival times of several vehicles (:mod:`ccc_planner.time_sets`)
+* :mod:`ccc_planner.separation`   the smallest distance between vehicles of a fleet at equal times
 """
 
 from __future__ import annotations

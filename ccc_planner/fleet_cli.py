@@ -47,7 +47,8 @@ from .cli import (
     shown,
 )
 from .errors import CCCPlannerError, InvalidInputError, PlanningFailure
-from .fleet import SEPARATION_RESOLUTION, FleetPlan, FleetVehicle, InfeasibleArrivalError, plan_fleet
+from .fleet import FleetPlan, FleetVehicle, InfeasibleArrivalError, plan_fleet
+from .separation import SEPARATION_RESOLUTION
 from .solver import OBJECTIVES
 
 FLEET_FIELDS = ("vehicles", "earliest", "latest", "desired_time", "objective", "resolution", "id")

@@ -275,7 +275,7 @@ def plot_fleet(result, out: str | Path, title: str | None = None) -> Path:
     """PNG of a planned fleet (:class:`ccc_planner.fleet.FleetPlan`): every vehicle's path, start and goal, the
     two nearest vehicles at the separation time joined by a dashed line; below, a strip of each vehicle's
     feasible arrival times T (seconds, its own set), F (their intersection) and T marked."""
-    from .fleet import path_table, positions_at
+    from .separation import path_table, positions_at
 
     plt = _pyplot()
     n = len(result.paths)

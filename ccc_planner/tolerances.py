@@ -115,10 +115,14 @@ SAMPLE_SNAP = 1e-9
 #: are merged, the later kept (a boundary over a grid point, the end over both): no near-duplicate poses.
 MERGE_GAP = 1e-9
 
-# --- fleets (fleet.py) ------------------------------------------------------------------------------------------
+# --- fleet separation (separation.py) ----------------------------------------------------------------------
 #: Relative round-off (of the largest coordinate, metres) the large-fleet separation bounds give away
-#: (``fleet.may_come_within``): well above the error of the positions and distances the scan compares.
+#: (``separation.may_come_within``): well above the error of the positions and distances the scan compares.
 SEPARATION_ROUND_OFF = 1e-12
+#: Relative widening (of the reach and of a span's extent, metres) of the cells and of the single-precision distance
+#: test of the separation's pair search (``separation.pairs_within_reach``): far above their round-off (2^-24
+#: relative), so every pair within reach is found.
+PAIR_SEARCH_ROUND_OFF = 1e-6
 
 # --- arriving on time (arrival.py) ------------------------------------------------------------------------------
 #: A decrease of the vehicle's distance to the goal below this (metres, relative to max(1, goal_tolerance)) is

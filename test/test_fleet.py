@@ -1,6 +1,7 @@
 """Fleet arrival (issue 12): the common time against an independent interval intersection and a brute-force
 scan, every path through the validator, refusals that carry F, bad input naming the vehicle and field, the
-interval algebra, the separation, the vectorised code path, and the fleet plot."""
+interval algebra, the separation plan_fleet reports (test_separation.py: its screenings), the vectorised code
+path, and the fleet plot."""
 
 from __future__ import annotations
 
@@ -32,8 +33,8 @@ from ccc_planner import fleet as fleet_module
 from ccc_planner.cli import dumps, main, path_result
 from ccc_planner.errors import CCCPlannerError, InvalidInputError, UnreachableLengthError
 from ccc_planner.fleet import FleetVehicle, InfeasibleArrivalError, feasible_arrival_times, plan_fleet
+from ccc_planner.geometry import Pose
 from ccc_planner.plotting import plot_fleet
-from ccc_planner.sampling import sample_trajectory
 
 UNSAMPLED = functools.partial(plan_fleet, resolution=None)
 
@@ -292,6 +293,26 @@ def test_a_length_beyond_the_supported_range_names_the_vehicle():
     assert info.value.name == "vehicles[0] (id 'tiny').length" and "largest supported length" in str(info.value)
 
 
+
+@pytest.mark.parametrize("offset", [-1e300, -1e20])
+def test_an_offset_beyond_the_precision_of_the_common_time_is_refused_naming_it(offset):
+    """T = 3 m / 1 m/s - offset, then T + offset rounds to 0 (or to a multiple of ulp(1e20) = 16384 s): a length
+    outside the vehicle's set by round-off alone.  It was a PlanningFailure (a bug report); it is bad input."""
+    with pytest.raises(InvalidInputError) as info:
+        plan_fleet([{"start": [0, 0, 0], "goal": [3, 0, 0], "offset": offset, "id": "late"}])
+    assert info.value.name == "vehicles[0] (id 'late').offset" and info.value.value == offset
+    assert "too large for this fleet" in str(info.value) and "length tolerance" in str(info.value)
+
+
+def test_a_large_offset_that_rounding_keeps_is_planned():
+    """-1e6 s of offset: T + offset keeps the 3 m to ~1e-10 s, within the tolerance: planned as usual."""
+    result = plan_fleet([{"start": [0, 0, 0], "goal": [3, 0, 0], "offset": -1e6},
+                         {"start": [0, 0, 0], "goal": [3, 1, 0]}], resolution=None)
+    assert result.arrival_time == pytest.approx(1e6 + 3.0)
+    for path, start, goal, speed, when in zip(result.paths, ([0, 0, 0], [0, 0, 0]), ([3, 0, 0], [3, 1, 0]),
+                                              result.speeds, result.arrival_times):
+        assert_valid_path(path, Pose(*start), Pose(*goal), speed * when, 1.0)
+
 # ---------------------------------------------------------------------------------------------
 # interval algebra
 
@@ -379,132 +400,6 @@ def test_parallel_straights_are_two_metres_apart():
     assert result.min_separation == pytest.approx(2.0, abs=1e-12) and result.separation_pair == ("a", "b")
     assert plan_fleet(fleet[:1]).min_separation is None
     assert plan_fleet(fleet, resolution=None).min_separation is None
-
-
-def _scan_every_pair(result, resolution: float) -> tuple[float, int, int, float, float]:
-    """Every pair at every sample time t_k = k dt (dt = resolution / max speed) while both travel; ties: the
-    earliest time, then the lowest pair."""
-    speeds, ends = np.array(result.speeds), np.array(result.arrival_times)
-    dt = resolution / speeds.max()
-    times = np.arange(int(np.floor(ends.max() / dt)) + 1) * dt
-    where = fleet_module.positions_at(fleet_module.path_table(result.paths), times[:, None] * speeds)
-    first, second = np.triu_indices(len(speeds), 1)
-    live = (times[:, None] <= ends)[:, first] & (times[:, None] <= ends)[:, second]
-    dist = np.where(live, np.abs(where[:, first] - where[:, second]), np.inf)
-    step, pair = np.nonzero(dist == dist.min())  # row-major: earliest time first, then the pair order
-    return float(dist.min()), int(first[pair[0]]), int(second[pair[0]]), float(times[step[0]]), float(dt)
-
-
-@pytest.mark.parametrize("size, kinds", [(6, ("random", "oc_gap")), (30, ("random", "equal", "coincident")),
-                                         (70, ("random", "oc_gap")), (60, ("random", "equal", "coincident")),
-                                         (50, ("equal",))])  # a formation: every pair within reach
-def test_screened_separation_equals_the_scan_of_every_pair(size, kinds, monkeypatch):
-    """Both screenings (every pair by blocks; a k-d tree above ALL_PAIRS_VEHICLES) find the very distance, pair
-    and time of comparing every pair at every sample time, including ties (repeated vehicles: distance 0 at
-    t = 0) and vehicles that have arrived (offsets)."""
-    result = plan_fleet(random_fleet(np.random.default_rng(size), size=size, kinds=kinds), resolution=None)
-    expected = _scan_every_pair(result, 0.1)
-    for limit, chunk in ((1, 32_768), (1000, 32_768), (1, 5), (1000, 5)):  # chunk: candidates scanned at once
-        monkeypatch.setattr(fleet_module, "ALL_PAIRS_VEHICLES", limit)
-        monkeypatch.setattr(fleet_module, "CANDIDATE_CHUNK", chunk)
-        monkeypatch.setattr(fleet_module, "MIDDLE_CHUNK", 1 << 18 if chunk > 5 else 100)
-        monkeypatch.setattr(fleet_module, "SPAN_GROUP_POINTS", 1 << 17 if chunk > 5 else 1)  # a span per group
-        monkeypatch.setattr(fleet_module, "TREE_FLUSH", 16 if chunk > 5 else 1)
-        assert fleet_module.min_separation(result.paths, result.speeds, result.arrival_times, 0.1) == expected
-
-
-@pytest.mark.parametrize("span, widths", [(64, (32, 16, 8, 4)), (64, (16, 4)), (48, (16, 1)), (8, (8,)),
-                                          (96, (48, 24, 12, 6, 3))])
-def test_refined_tree_separation_equals_the_scan_of_every_pair(span, widths, monkeypatch):
-    """The large-fleet screening (k-d tree per span, then blocks refined coarse to fine) and the every-pair one
-    find the distance, pair and time of comparing every pair at every sample time, whatever the span and block
-    widths (partial spans and blocks at the horizon's end included), with offsets (vehicles that have arrived)."""
-    result = plan_fleet(random_fleet(np.random.default_rng(span + len(widths)), size=40, kinds=("random", "oc_gap")),
-                        resolution=None)
-    expected = _scan_every_pair(result, 0.13)
-    monkeypatch.setattr(fleet_module, "ALL_PAIRS_VEHICLES", 1)
-    monkeypatch.setattr(fleet_module, "TREE_SPAN", span)
-    monkeypatch.setattr(fleet_module, "REFINE_BLOCKS", widths)
-    assert fleet_module.min_separation(result.paths, result.speeds, result.arrival_times, 0.13) == expected
-    monkeypatch.setattr(fleet_module, "ALL_PAIRS_VEHICLES", 1000)  # every pair, by blocks of another width
-    monkeypatch.setattr(fleet_module, "SCREEN_BLOCK", span // 2)
-    assert fleet_module.min_separation(result.paths, result.speeds, result.arrival_times, 0.13) == expected
-
-
-def test_the_span_adapts_to_the_fleet_and_the_separation_stays_the_scan(monkeypatch):
-    """A sparse fleet gets long spans per k-d tree (few trees), a dense one short ones (few pairs per tree); either
-    way the separation is that of comparing every pair at every sample time."""
-    fleet = random_fleet(np.random.default_rng(61), size=30, kinds=("random", "oc_gap"))
-    sparse = [{**v, "start": [25.0 * v["start"][0], 25.0 * v["start"][1], v["start"][2]],
-               "goal": [25.0 * v["goal"][0], 25.0 * v["goal"][1], v["goal"][2]]} for v in fleet]
-    dense = random_fleet(np.random.default_rng(62), size=30, kinds=("random", "equal"))
-    monkeypatch.setattr(fleet_module, "ALL_PAIRS_VEHICLES", 1)
-    spans = []
-    for vehicles in (sparse, dense):
-        result = plan_fleet(vehicles, resolution=None)
-        speeds, ends = np.array(result.speeds), np.array(result.arrival_times)
-        dt = 0.3 / speeds.max()
-        table = fleet_module.path_table(result.paths)
-        motion = fleet_module.fleet_motion(table, speeds, ends, dt)
-        steps = int(np.floor(ends.max() / dt)) + 1
-        spans.append(fleet_module.tree_span(motion, steps, 2.0 * speeds.max() * dt, 0.0))
-        expected = _scan_every_pair(result, 0.3)
-        assert fleet_module.min_separation(result.paths, result.speeds, result.arrival_times, 0.3) == expected
-    assert spans[0] > fleet_module.PROBE_SPAN > spans[1]
-
-
-def test_the_motion_bound_keeps_every_block_that_comes_within_the_limit():
-    """may_come_within (the large-fleet screen: the speeds' bound and the second-order one from the relative
-    velocity and the paths' curvature) keeps every (pair, block of sample times) whose nearest sampled distance is
-    within the limit (blocks across arrivals included: offsets), and it screens: it drops more far blocks than the
-    speeds' bound alone would."""
-    rng = np.random.default_rng(31)
-    size = 24
-    fleet = random_fleet(rng, size=size, kinds=("random", "oc_gap", "equal"))
-    for vehicle in fleet:  # arrivals spread over the horizon
-        vehicle["offset"] = float(rng.uniform(-3.0, 3.0))
-    result = plan_fleet(fleet, resolution=None)
-    speeds, ends = np.array(result.speeds), np.array(result.arrival_times)
-    table, positions_at = fleet_module.path_table(result.paths), fleet_module.positions_at
-    dt = 0.05 / speeds.max()
-    steps = int(ends.max() / dt) + 1
-    motion = fleet_module.fleet_motion(table, speeds, ends, dt)
-    count = 6000
-    a = rng.integers(0, size, count)
-    b = (a + rng.integers(1, size, count)) % size
-    k0 = rng.integers(0, steps, count)
-    k1 = np.minimum(k0 + rng.choice([1, 2, 5, 16, 33, 64], count), steps)
-    nearest = np.full(count, np.inf)
-    for offset in range(64):  # every sample of every block (clamped positions: arrived vehicles stand still)
-        k = np.minimum(k0 + offset, k1 - 1)
-        t = k * dt
-        gap = np.abs(positions_at(table, t * speeds[a], a) - positions_at(table, t * speeds[b], b))
-        nearest = np.minimum(nearest, gap)
-    mid = k0 + (k1 - k0) // 2
-    t_mid = mid * dt
-    p_a, p_b = positions_at(table, t_mid * speeds[a], a), positions_at(table, t_mid * speeds[b], b)
-    tau = np.maximum(t_mid - k0 * dt, (k1 - 1) * dt - t_mid)
-    screened = 0
-    for limit in (0.0, 0.05, 0.3, 1.0, 3.0):
-        kept = fleet_module.may_come_within(motion, a, b, t_mid, k0 * dt, (k1 - 1) * dt, p_a, p_b, limit)
-        assert set(np.flatnonzero(nearest <= limit).tolist()) <= set(kept.tolist())
-        speeds_bound = np.count_nonzero(np.abs(p_a - p_b) - (speeds[a] + speeds[b]) * tau <= limit)
-        assert kept.size <= speeds_bound
-        screened += speeds_bound - kept.size
-    assert screened > 0
-
-
-def test_positions_match_sample_trajectory():
-    rng = np.random.default_rng(8)
-    fleet = random_fleet(rng, size=12, kinds=("random", "oc_gap", "coincident", "straight_ahead"))
-    paths = plan_fleet(fleet, objective="smoothest", resolution=None).paths
-    table = fleet_module.path_table(paths)
-    for i, path in enumerate(paths):
-        samples = sample_trajectory(path, 0.05)
-        arc = np.zeros((samples.s.size, len(paths)))
-        arc[:, i] = samples.s
-        got = fleet_module.positions_at(table, arc)[:, i]
-        assert np.max(np.abs(got - (samples.x + 1j * samples.y))) <= 1e-9
 
 
 def test_brute_force_oracle_can_fail():
