@@ -35,7 +35,7 @@ import numpy as np  # noqa: E402
 from fleet_cases import check_fleet, random_fleet  # noqa: E402
 
 from ccc_planner import fleet as fleet_module  # noqa: E402
-from ccc_planner import time_sets  # noqa: E402
+from ccc_planner import separation, time_sets  # noqa: E402
 from ccc_planner.batch import plan_batch  # noqa: E402
 from ccc_planner.fleet import plan_fleet  # noqa: E402
 
@@ -92,9 +92,9 @@ def speed(quick: bool) -> dict[str, Any]:
                                                    "fleet1000_no_separation")
     result = plan_fleet(big, resolution=None)
     out["fleet1000_separation_only_ms"] = _median_ms(
-        lambda: fleet_module.min_separation(result.paths, result.speeds, result.arrival_times), runs,
+        lambda: separation.min_separation(result.paths, result.speeds, result.arrival_times), runs,
         "fleet1000_separation_only")
-    out["fleet1000_separation_samples"] = int(max(result.arrival_times) / (fleet_module.SEPARATION_RESOLUTION
+    out["fleet1000_separation_samples"] = int(max(result.arrival_times) / (separation.SEPARATION_RESOLUTION
                                                                            / max(result.speeds))) + 1
     vehicles = _fleet(10_000, 2, box=10.0)
     columns = fleet_module.FleetColumns(vehicles)  # validated arrays: the validation is timed apart

@@ -377,24 +377,32 @@ def plan_reachable(starts: np.ndarray, goals: np.ndarray, lengths: np.ndarray, r
     return results  # type: ignore[return-value]
 
 
+def _vehicle_label(fleet: FleetColumns, index: int) -> str:
+    return f"vehicles[{index}]" + ("" if fleet.ids[index] == index else f" (id {fleet.ids[index]!r})")
+
+
+def _check_offset_precision(fleet: FleetColumns, arrival: float, lengths: np.ndarray) -> None:
+    """Refuse an offset so large that ``arrival + offset`` (s) is known only to more than the length tolerance:
+    its length (m) would be decided by round-off (the first such vehicle; raises InvalidInputError)."""
+    rounding = fleet.speeds * np.spacing(np.maximum(abs(arrival), np.abs(fleet.offsets)))  # metres of length
+    tolerance = ACCEPT_TOL * np.maximum(1.0, np.maximum(lengths, fleet.r_mins))
+    lost = np.flatnonzero(rounding > tolerance)
+    if lost.size:
+        i = int(lost[0])
+        offset, speed = float(fleet.offsets[i]), float(fleet.speeds[i])
+        raise InvalidInputError(f"{_vehicle_label(fleet, i)}.offset", offset, (
+            f"is too large for this fleet: at the common time {arrival!r} s, time + offset = {arrival + offset!r} s "
+            f"is known only to {rounding[i] / speed:.3g} s, {rounding[i]:.3g} m of length at {speed!r} m/s, more than "
+            f"the length tolerance {tolerance[i]:.3g} m; use offsets of the size of the travel times"))
+
+
 def _refuse(fleet: FleetColumns, index: int, arrival: float, length: float, error: CCCPlannerError) -> None:
     """Raise for vehicle ``index`` whose length (m) at the common time ``arrival`` (s) got ``error`` instead of a path:
-    InvalidInputError for a bad length (beyond the supported range) or for an offset so large that ``arrival +
-    offset`` is known only to more than the length tolerance (the length then falls outside the vehicle's set by
-    round-off alone); else PlanningFailure (a bug: every vehicle's length at a feasible time is reachable)."""
-    label = f"vehicles[{index}]" + ("" if fleet.ids[index] == index else f" (id {fleet.ids[index]!r})")
-    if isinstance(error, InvalidInputError):  # e.g. a length beyond the supported range
-        raise InvalidInputError(f"{label}.{error.name}", error.value, f"{error.reason} (at the feasible time "
-                                f"{arrival!r} s)")
-    offset, speed, r_min = (float(column[index]) for column in (fleet.offsets, fleet.speeds, fleet.r_mins))
-    rounding = speed * math.ulp(max(abs(arrival), abs(offset)))  # metres: the length's round-off
-    tolerance = ACCEPT_TOL * max(1.0, length, r_min)
-    if isinstance(error, UnreachableLengthError) and rounding > tolerance:
-        raise InvalidInputError(f"{label}.offset", offset, (
-            f"is too large for this fleet: at the common time {arrival!r} s, time + offset = {arrival + offset!r} s "
-            f"is known only to {rounding / speed:.3g} s, {rounding:.3g} m of length at {speed!r} m/s (the length "
-            f"tolerance is {tolerance:.3g} m), and the length {length!r} m falls outside the vehicle's reachable "
-            f"lengths by that round-off; use offsets of the size of the travel times")) from None
+    InvalidInputError for a bad length (beyond the supported range), else PlanningFailure (a bug: every vehicle's
+    length at a feasible time is reachable)."""
+    if isinstance(error, InvalidInputError):
+        raise InvalidInputError(f"{_vehicle_label(fleet, index)}.{error.name}", error.value,
+                                f"{error.reason} (at the feasible time {arrival!r} s)")
     raise PlanningFailure(f"vehicle {fleet.ids[index]!r}: length {length!r} m at the feasible time {arrival!r} s "
                           f"got no path ({error})")
 
@@ -446,6 +454,7 @@ def plan_fleet(vehicles: Sequence[FleetVehicle | Mapping], earliest: float = 0.0
                     f"{arrival:.9g} s")
     arrivals = np.maximum(arrival + fleet.offsets, 0.0)  # T >= -offset: only round-off can go below 0
     lengths = fleet.speeds * arrivals
+    _check_offset_precision(fleet, arrival, lengths)
     if client is None and objective == "paper":
         paths = plan_reachable(fleet.starts, fleet.goals, lengths, fleet.r_mins, reach, pieces)
     else:

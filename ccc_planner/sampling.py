@@ -23,8 +23,8 @@ into arrays of arc length ``s`` (metres from the start), position ``x, y``
 * ``curvature`` at a join is that of the segment starting there; the end
   sample gets the last segment's.
 
-The empty path (start = goal, length 0) gives one sample at the start.
-:func:`arrival_times` converts ``s`` to seconds at a constant speed.
+The empty path (start = goal, length 0) gives one sample at the start.  (The time a sample is due at a
+constant speed: :func:`ccc_planner.tracking.arrival_stamps_ns`.)
 """
 
 from __future__ import annotations
@@ -186,16 +186,4 @@ def _merged(s: np.ndarray, gap: float) -> np.ndarray:
         keep[-1] = True
 
 
-def arrival_times(samples: Samples, speed: float, t0: float = 0.0) -> np.ndarray:
-    """Time (seconds) at which each sample is reached at constant ``speed`` (m/s), starting at ``t0`` (s)."""
-    v = positive_finite(speed, "speed")
-    try:
-        start_time = float(t0)
-    except (TypeError, ValueError):
-        raise InvalidInputError("t0", t0, "must be a number") from None
-    if not math.isfinite(start_time):
-        raise InvalidInputError("t0", t0, "must be finite")
-    return start_time + samples.s / v
-
-
-__all__ = ["MAX_SAMPLES", "Samples", "arrival_times", "sample_trajectory"]
+__all__ = ["MAX_SAMPLES", "Samples", "sample_trajectory"]

@@ -477,6 +477,9 @@ def pairs_within_reach(middle: np.ndarray, speeds: np.ndarray, tau: np.ndarray, 
                 span_of.append(span)
                 first_of.append(np.minimum(i, j))
                 second_of.append(np.maximum(i, j))
+    if not span_of:  # no pair within reach in any span (vehicles spread apart)
+        empty = np.empty(0, dtype=np.intp)
+        return empty, empty.copy(), empty.copy()
     return np.concatenate(span_of), np.concatenate(first_of), np.concatenate(second_of)
 
 

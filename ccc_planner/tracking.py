@@ -61,8 +61,9 @@ def arrival_stamps_ns(arc_lengths: Sequence[float] | np.ndarray, speed: float, s
     """
     v = positive_finite(speed, "speed")
     offsets = np.round(np.asarray(arc_lengths, dtype=float) / v * NS_PER_S)
-    if offsets.size and not (np.abs(offsets).max() + abs(start_ns) < _INT64_NS):
-        raise InvalidInputError("stamps", f"{start_ns / NS_PER_S:.9g} s + {np.abs(offsets).max() / NS_PER_S:.6g} s",
+    lo, hi = (float(offsets.min()), float(offsets.max())) if offsets.size else (0.0, 0.0)
+    if not max(abs(lo), abs(hi)) + abs(start_ns) < _INT64_NS:
+        raise InvalidInputError("stamps", f"{start_ns / NS_PER_S:.9g} s + [{lo / NS_PER_S:.6g}, {hi / NS_PER_S:.6g}] s",
                                 "are beyond the int64 nanoseconds of a stamp (about 292 years)")
     return start_ns + offsets.astype(np.int64)
 

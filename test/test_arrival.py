@@ -27,7 +27,7 @@ from ccc_planner.arrival import (
 )
 from ccc_planner.replanning import family_of
 from ccc_planner.sampling import sample_trajectory
-from ccc_planner.tracking import NS_PER_S, Curve, Follower, curve_from_trajectory
+from ccc_planner.tracking import NS_PER_S, Curve, Follower, arrival_stamps_ns, curve_from_trajectory
 
 T0 = 1000 * NS_PER_S  # ROS time of the missions' start, ns
 HZ = 50
@@ -120,6 +120,8 @@ def test_stamps_beyond_int64_are_refused_not_wrapped():
     with pytest.raises(InvalidInputError, match="int64") as info:
         p.stamps_ns([0.0, 1e12])  # 1e12 m at 1 m/s: 1e21 ns
     assert info.value.name == "stamps"
+    with pytest.raises(InvalidInputError, match="int64"):  # no poses: the start itself must fit (was OverflowError)
+        arrival_stamps_ns([], 1.0, 2**63)
 
 
 @pytest.mark.parametrize("goal, deadline_s, which", [

@@ -294,12 +294,13 @@ def test_a_length_beyond_the_supported_range_names_the_vehicle():
 
 
 
-@pytest.mark.parametrize("offset", [-1e300, -1e20])
-def test_an_offset_beyond_the_precision_of_the_common_time_is_refused_naming_it(offset):
-    """T = 3 m / 1 m/s - offset, then T + offset rounds to 0 (or to a multiple of ulp(1e20) = 16384 s): a length
-    outside the vehicle's set by round-off alone.  It was a PlanningFailure (a bug report); it is bad input."""
+@pytest.mark.parametrize(("goal", "offset"), [([3, 0, 0], -1e300), ([3, 0, 0], -1e20), ([10, -4, 1.0], -1e17)])
+def test_an_offset_beyond_the_precision_of_the_common_time_is_refused_naming_it(goal, offset):
+    """T = l_m / 1 m/s - offset, then T + offset is known only to ulp(|offset|) (1e284, 16384 or 16 s): the length
+    would be decided by round-off.  The first two were a PlanningFailure (the rounded length fell outside the set),
+    the third was planned at 16 m against the earliest 11.2 m; all three are bad input."""
     with pytest.raises(InvalidInputError) as info:
-        plan_fleet([{"start": [0, 0, 0], "goal": [3, 0, 0], "offset": offset, "id": "late"}])
+        plan_fleet([{"start": [0, 0, 0], "goal": goal, "offset": offset, "id": "late"}])
     assert info.value.name == "vehicles[0] (id 'late').offset" and info.value.value == offset
     assert "too large for this fleet" in str(info.value) and "length tolerance" in str(info.value)
 

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from validator import assert_valid_path
 
 from ccc_planner import InvalidInputError, UnreachableLengthError, plan
-from ccc_planner.sampling import MAX_SAMPLES, Samples, arrival_times, sample_trajectory
+from ccc_planner.sampling import MAX_SAMPLES, Samples, sample_trajectory
 
 EX1_A = (-3.0, 1.0, math.pi / 4)
 ORIGIN = (0.0, 0.0, 0.0)
@@ -131,20 +131,6 @@ def test_too_many_samples_suggests_a_larger_step():
         sample_trajectory(traj, 7.0 / (2 * MAX_SAMPLES))
     assert info.value.name == "step"
     assert len(sample_trajectory(traj, 7.0 / (MAX_SAMPLES - 10))) <= MAX_SAMPLES
-
-
-def test_arrival_times():
-    traj = planned(EX1_A, ORIGIN, 7.0)
-    smp = sample_trajectory(traj, 0.5)
-    t = arrival_times(smp, 2.0, t0=10.0)
-    assert t[0] == 10.0 and t[-1] == pytest.approx(10.0 + traj.length / 2.0, abs=1e-12)
-    assert t[-1] == pytest.approx(13.5, rel=1e-10)  # the path is 7 m to the planner's length tolerance
-    assert np.allclose(t, 10.0 + smp.s / 2.0)
-    for bad in (0.0, -1.0, math.nan):
-        with pytest.raises(InvalidInputError):
-            arrival_times(smp, bad)
-    with pytest.raises(InvalidInputError):
-        arrival_times(smp, 1.0, t0=math.inf)
 
 
 coord = st.floats(-20, 20, allow_nan=False)

@@ -128,6 +128,20 @@ def test_a_large_spread_fleet_has_the_separation_of_the_scan():
     assert separation_module.min_separation(result.paths, result.speeds, result.arrival_times, 0.25) == expected
 
 
+def test_a_fleet_spreading_apart_has_spans_without_pairs_within_reach():
+    """41 vehicles leaving a ring of 10 m radially for 1 km: after the first spans no two are within reach, so a
+    group of spans finds no pair at all (that raised ValueError from an empty concatenate); the separation is
+    still that of the scan, at the start."""
+    angles = [2.0 * math.pi * i / 41 for i in range(41)]
+    fleet = [{"start": [10.0 * math.cos(a), 10.0 * math.sin(a), a],
+              "goal": [1000.0 * math.cos(a), 1000.0 * math.sin(a), a]} for a in angles]
+    result = _planned(fleet)
+    assert len(fleet) > separation_module.ALL_PAIRS_VEHICLES
+    expected = _scan_result(result, 0.5)
+    assert separation_module.min_separation(result.paths, result.speeds, result.arrival_times, 0.5) == expected
+    assert plan_fleet(fleet).min_separation == expected[0]  # the default resolution: the same t = 0
+
+
 def test_vehicles_that_arrived_stand_still_while_the_others_pass(monkeypatch):
     """Travel times beyond a path's length / speed: the vehicle stands at its goal (and counts) until then.  A
     vehicle parked at (5, 0) from t = 5 s is passed at 0.3 m by one that gets there at t = 7 s; coincident
