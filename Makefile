@@ -35,7 +35,7 @@ BUILD_ENV := env -u PYTHONPATH -u COLCON_PREFIX_PATH VIRTUAL_ENV=$(CURDIR)/$(VEN
 
 MSG_SOURCES := $(wildcard ccc_planner_msgs/msg/*.msg ccc_planner_msgs/srv/*.srv ccc_planner_msgs/action/*.action) \
 	ccc_planner_msgs/CMakeLists.txt ccc_planner_msgs/package.xml
-PKG_SOURCES := package.xml setup.py setup.cfg resource/ccc_planner \
+PKG_SOURCES := package.xml setup.py setup.cfg resource/ccc_planner ccc_planner/native/kernels.c \
 	$(wildcard launch/*.launch.py config/*.yaml)
 
 .PHONY: help setup build run feed test lint fuzz demo demo-mission bench clean distclean

@@ -10,6 +10,9 @@
   <maintainer email="ccc_planner@example.com">ccc_planner maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- setup.py compiles ccc_planner/native/kernels.c (the C compiler comes with ROS's build tools) -->
+  <build_depend>python3-dev</build_depend>
+
   <exec_depend>rclpy</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>

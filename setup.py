@@ -2,7 +2,7 @@
 
 from glob import glob
 
-from setuptools import find_packages, setup
+from setuptools import Extension, find_packages, setup
 
 package_name = "ccc_planner"
 
@@ -16,9 +16,13 @@ setup(
         ("share/" + package_name + "/launch", glob("launch/*.launch.py")),
         ("share/" + package_name + "/config", glob("config/*.yaml")),
     ],
+    # the native twins of the search's two innermost loops (ccc_planner/native): plain C on the Python C API,
+    # no -ffp-contract so that results stay bit-identical to the numpy twins
+    ext_modules=[Extension("ccc_planner.native.kernels", ["ccc_planner/native/kernels.c"],
+                           extra_compile_args=["-O2", "-ffp-contract=off"])],
     install_requires=["setuptools", "numpy", "scipy"],
     extras_require={"dask": ["distributed"]},  # plan_batch(client=...), ccc-plan --scheduler (optional)
-    zip_safe=True,
+    zip_safe=False,  # a compiled extension
     maintainer="ccc_planner maintainers",
     maintainer_email="ccc_planner@example.com",
     description="Curvature-bounded CCC paths of a desired length between two oriented points",

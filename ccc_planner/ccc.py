@@ -44,15 +44,21 @@ from typing import NamedTuple
 
 import numpy as np
 
+from . import native
 from .families import HALF_PI, POLES
 from .geometry import TWO_PI, Pose, Segment, Trajectory, normal_gap, turning_center
 from .tolerances import (
     ANGLE_SNAP,
+    BRACKET_FLOOR,
     CENTRE_DISTANCE_TOL,
     CIRCLE_LIMIT_TOL,
     COS_K_ZERO,
+    CURVATURE_LIMIT_SLACK,
     CURVATURE_SLACK,
+    LOOP_MARGIN,
+    ROOT_TOL_FRACTION,
     TOUCH_TOL,
+    TWO_ULPS,
 )
 
 
@@ -160,8 +166,21 @@ class FamilyGeometry:
         """Every field with a trailing axis, so parameters k of shape (F, P) broadcast against it."""
         return FamilyGeometry._of_stacked(self._stacked[:, :, None], self.exists[:, None])
 
+    def native_columns(self) -> tuple[np.ndarray, np.ndarray]:
+        """The fields as the native kernels read them: every float field stacked (rows of :data:`NATIVE_FIELDS`),
+        C-contiguous, and ``exists``, C-contiguous."""
+        return np.ascontiguousarray(self._stacked), np.ascontiguousarray(self.exists)
+
 
 _FLOAT_FIELDS = tuple(f for f in FamilyGeometry.__dataclass_fields__ if f != "exists")
+#: The rows of :meth:`FamilyGeometry.native_columns` the native kernels read, in their order (``kernels.c``).
+NATIVE_FIELDS = tuple(_FLOAT_FIELDS.index(name) for name in (
+    "r1", "r3", "nx", "ny", "a_bar", "c_bar", "psi", "cos_alpha", "sin_alpha", "cos_beta", "sin_beta", "abs_r1",
+    "abs_r3", "sign_r1", "sign_r3", "psi_b_bar", "touch"))
+#: The constants the native kernels use, in their order (``kernels.c``: ``Constants``): the very floats of the
+#: numpy twins (radians, and the tolerances of :mod:`ccc_planner.tolerances`).
+NATIVE_CONSTANTS = (TWO_PI, math.pi / 3, ANGLE_SNAP, COS_K_ZERO, ROOT_TOL_FRACTION, TWO_ULPS, BRACKET_FLOOR,
+                    CURVATURE_LIMIT_SLACK, LOOP_MARGIN, *POLES)
 
 
 def family_geometry(start: np.ndarray, goal: np.ndarray, r1: np.ndarray, r3: np.ndarray) -> FamilyGeometry:
@@ -341,8 +360,12 @@ def _cos_sin(k: np.ndarray, offset: np.ndarray | None) -> tuple[np.ndarray, np.n
 
 
 def _evaluate(g: FamilyGeometry, k, loop1, loop3, offset) -> FamilyMember:
-    ck, sk, k = _cos_sin(k, offset)
-    return _completed(g, k, _arcs(g, ck, sk, loop1, loop3))
+    return _completed(g, _parameters(k, offset), _arcs_at(g, k, loop1, loop3, offset))
+
+
+def _parameters(k, offset) -> np.ndarray:
+    """The parameters (radians) ``k``, or ``k + offset`` with an offset (as :func:`_cos_sin` returns them)."""
+    return np.asarray(k, dtype=float) if offset is None else k + np.asarray(offset, dtype=float)
 
 
 def _completed(g: FamilyGeometry, k: np.ndarray, arcs: MemberArcs) -> FamilyMember:
@@ -360,8 +383,7 @@ def member_arcs(g: FamilyGeometry, k: np.ndarray, loop1: np.ndarray | bool = Fal
     """The parameters (``k + offset`` with an offset; radians) and the arcs of the members at ``k``: the part of
     :func:`evaluate` (same arguments) a root-finder iterates on; :func:`completed_member` of them is ``evaluate``."""
     with np.errstate(divide="ignore", invalid="ignore"):
-        ck, sk, k = _cos_sin(k, offset)
-        return k, _arcs(g, ck, sk, loop1, loop3)
+        return _parameters(k, offset), _arcs_at(g, k, loop1, loop3, offset)
 
 
 def completed_member(g: FamilyGeometry, k: np.ndarray, arcs: MemberArcs) -> FamilyMember:
@@ -376,8 +398,7 @@ def member_lengths(g: FamilyGeometry, k: np.ndarray, loop1: np.ndarray | bool = 
     """Length (metres) and first/last arc angles (radians) of the members at ``k``: the very values of
     :func:`evaluate` (same arguments), without the changeover points and headings a search does not need."""
     with np.errstate(divide="ignore", invalid="ignore"):
-        ck, sk, _ = _cos_sin(k, offset)
-        arcs = _arcs(g, ck, sk, loop1, loop3)
+        arcs = _arcs_at(g, k, loop1, loop3, offset)
     return arcs.length, arcs.phi1, arcs.phi3
 
 
@@ -397,6 +418,48 @@ class MemberArcs(NamedTuple):
     len2: np.ndarray
     len3: np.ndarray
     length: np.ndarray
+
+
+def arcs_at(g: FamilyGeometry, k: np.ndarray, loop1: np.ndarray | bool = False, loop3: np.ndarray | bool = False,
+            offset: np.ndarray | None = None) -> MemberArcs:
+    """The arcs of the members at ``k`` (radians; ``k + offset`` from the straight limits ``k`` with an offset),
+    in numpy: the twin of the native ``kernels.arcs`` (:func:`native_arcs_at`).  Call under ``np.errstate``."""
+    ck, sk, _ = _cos_sin(k, offset)
+    return _arcs(g, ck, sk, loop1, loop3)
+
+
+def native_arcs_at(g: FamilyGeometry, k: np.ndarray, loop1: np.ndarray | bool = False,
+                   loop3: np.ndarray | bool = False, offset: np.ndarray | None = None) -> MemberArcs | None:
+    """:func:`arcs_at` by the native kernel (:mod:`ccc_planner.native`), bit for bit; ``None`` where it is not
+    built or where the shapes are not those of the search (one family per lane, or (F, 1) families against
+    (F, P) parameters)."""
+    kernels = native.kernels
+    if kernels is None:
+        return None
+    k = np.asarray(k, dtype=float)
+    shape = k.shape if offset is None else np.broadcast_shapes(k.shape, np.shape(offset))
+    families = g.exists.shape
+    if families == shape:
+        rep = 1
+    elif len(families) == len(shape) > 0 and families[:-1] == shape[:-1] and families[-1] == 1:
+        rep = shape[-1]
+    else:
+        return None
+    lanes = [k] if offset is None else [k, np.asarray(offset, dtype=float)]
+    lanes = [np.ascontiguousarray(a if a.shape == shape else np.broadcast_to(a, shape)) for a in lanes]
+    flags = [None if flag is False else np.ascontiguousarray(np.broadcast_to(np.asarray(flag, dtype=bool), shape))
+             for flag in (loop1, loop3)]
+    stacked, exists = g.native_columns()
+    out = np.empty((len(MemberArcs._fields), *shape))
+    kernels.arcs(stacked, NATIVE_FIELDS, exists, exists.size, rep, lanes[0], lanes[1] if offset is not None else None,
+                 *flags, out, NATIVE_CONSTANTS)
+    return MemberArcs(*out)
+
+
+def _arcs_at(g: FamilyGeometry, k, loop1, loop3, offset) -> MemberArcs:
+    """:func:`native_arcs_at` where it applies, else :func:`arcs_at` (the same values)."""
+    arcs = native_arcs_at(g, k, loop1, loop3, offset)
+    return arcs_at(g, k, loop1, loop3, offset) if arcs is None else arcs
 
 
 def _arcs(g: FamilyGeometry, ck, sk, loop1, loop3) -> MemberArcs:

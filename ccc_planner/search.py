@@ -22,9 +22,13 @@ from typing import NamedTuple
 
 import numpy as np
 
+from . import native
 from .ccc import (
+    NATIVE_CONSTANTS,
+    NATIVE_FIELDS,
     FamilyGeometry,
     FamilyMember,
+    MemberArcs,
     completed_member,
     consistency_error,
     curvature_limit_parameters,
@@ -166,8 +170,8 @@ def _approach_pole(g: FamilyGeometry, pole, off_lo, off_hi, loop1, loop3, target
 
 # hand-written, not scipy.optimize.elementwise.find_root: measurably faster here, and it takes the one-sided
 # lengths at the bracket ends (loop flags at k_a, k_b) as given, which find_root would evaluate again
-def _regula_falsi(g: FamilyGeometry, pole, a, b, fa, fb, loop1, loop3, target, ftol, solved: int = 0
-                  ) -> tuple[np.ndarray, FamilyMember]:
+def regula_falsi(g: FamilyGeometry, pole, a, b, fa, fb, loop1, loop3, target, ftol, solved: int = 0
+                 ) -> tuple[np.ndarray, FamilyMember]:
     """Vectorised regula falsi with the Anderson-Bjoerck weighting on offsets from ``pole``, bisecting
     when a secant step leaves the bracket and every 8th step.
 
@@ -177,6 +181,8 @@ def _regula_falsi(g: FamilyGeometry, pole, a, b, fa, fb, loop1, loop3, target, f
     A bracket that ends at the straight-line limit (offset 0) is searched in the signed square of the
     offset: the straight is a stationary point of l (l ~ l0 + c offset^2 there), where a secant in the
     offset itself creeps along the flat side (up to 13 steps instead of 3-4).
+
+    Its native twin, lane by lane, is part of :func:`native_family_candidates`.
     """
     square = (a == 0.0) | (b == 0.0)
     square[:solved] = False
@@ -271,6 +277,9 @@ def solve_families(g: FamilyGeometry, target: np.ndarray, r_min: np.ndarray, fto
     """
     target, r_min, ftol = (_broadcast_float(v, g.r1.shape) for v in (target, r_min, ftol))
     pts = cut_points(g, r_min, grid, near_poles)
+    candidates = native_family_candidates(g, pts, target, r_min, ftol)
+    if candidates is not None:
+        return _kept(g, target, r_min, ftol, *candidates)
     lo, hi = pts[:, :-1], pts[:, 1:]
     gg = g.expanded()
     tgt, rm, tol = target[:, None], r_min[:, None], ftol[:, None]
@@ -317,7 +326,7 @@ def solve_families(g: FamilyGeometry, target: np.ndarray, r_min: np.ndarray, fto
             ends = [se, fe, pe, oe, oe, zero, zero, l1e, l3e, te, re, tole, tole]
             rf = [FamilyGeometry.concatenate([se, sub])] + [np.concatenate([e, r]) for e, r in zip(ends[1:], rf[1:])]
         sub, fam, pb_row, a, b, fa, fb, l1_row, l3_row, tb_row, r_row, ftol_row, tol_row = rf
-        off, m = _regula_falsi(sub, pb_row, a, b, fa, fb, l1_row, l3_row, tb_row, tol_row, solved)
+        off, m = regula_falsi(sub, pb_row, a, b, fa, fb, l1_row, l3_row, tb_row, tol_row, solved)
         candidates.append((sub, fam, pb_row, off, l1_row, l3_row, tb_row, r_row, ftol_row, m))
     if len(candidates) > 1:  # the end matches did not ride along
         sub, fe, pe, oe, l1e, l3e = candidates[0][:6]
@@ -331,10 +340,44 @@ def solve_families(g: FamilyGeometry, target: np.ndarray, r_min: np.ndarray, fto
         members = FamilyMember(*(np.concatenate([_full(getattr(c[9], f), c[1].shape) for c in candidates])
                                  for f in FamilyMember.__dataclass_fields__))
         found = _keep_good(geometry, *columns, members)
-    if found is None:
-        empty = Solutions(*(np.empty(0, dtype=d) for d in (int, float, float, bool, bool)))
-        return empty, evaluate(g.take(empty.family), empty.pole, empty.loop1, empty.loop3, empty.offset)
-    return found
+    return _nothing(g) if found is None else found
+
+
+def _nothing(g: FamilyGeometry) -> tuple[Solutions, FamilyMember]:
+    """No solution, and no member (the empty arrays of :func:`solve_families`)."""
+    empty = Solutions(*(np.empty(0, dtype=d) for d in (int, float, float, bool, bool)))
+    return empty, evaluate(g.take(empty.family), empty.pole, empty.loop1, empty.loop3, empty.offset)
+
+
+def native_family_candidates(g: FamilyGeometry, pts: np.ndarray, target: np.ndarray, r_min: np.ndarray,
+                             ftol: np.ndarray) -> tuple[np.ndarray, ...] | None:
+    """The candidate members of :func:`solve_families` from the cut points ``pts`` (F, P) (radians) by the native
+    kernel (:mod:`ccc_planner.native`: each family's intervals, exact end matches, poles approached, brackets
+    subdivided and root-found, the very steps and floats of the numpy code below): family index, straight limit,
+    offset (radians), loop flags and their :class:`ccc_planner.ccc.MemberArcs`, in the order of the numpy code
+    (every low-end match, every high-end match, then the roots); ``None`` where the kernel is not built.
+    ``target``, ``r_min``, ``ftol``: (F,) metres."""
+    kernels = native.kernels
+    if kernels is None:
+        return None
+    stacked, exists = g.native_columns()
+    family, pole, offset, loop1, loop3, arcs = kernels.family_candidates(
+        stacked, NATIVE_FIELDS, exists, np.ascontiguousarray(pts, dtype=float), *(
+            np.ascontiguousarray(v, dtype=float) for v in (target, r_min, ftol)),
+        interior_fractions(SUBDIVISIONS), NATIVE_CONSTANTS)
+    columns = np.ascontiguousarray(np.frombuffer(arcs, dtype=float).reshape(-1, len(MemberArcs._fields)).T)
+    return (np.frombuffer(family, dtype=np.intp), np.frombuffer(pole, dtype=float),
+            np.frombuffer(offset, dtype=float), np.frombuffer(loop1, dtype=bool), np.frombuffer(loop3, dtype=bool),
+            MemberArcs(*columns))
+
+
+def _kept(g: FamilyGeometry, target, r_min, ftol, family, pole, offset, loop1, loop3, arcs: MemberArcs
+          ) -> tuple[Solutions, FamilyMember]:
+    """:func:`solve_families`' result from its candidate members (:func:`native_family_candidates`)."""
+    sub = g.take(family)
+    found = _keep_good(sub, family, pole, offset, loop1, loop3, target[family], r_min[family], ftol[family],
+                       completed_member(sub, pole + offset, arcs))
+    return _nothing(g) if found is None else found
 
 
 def _at_mask(values: np.ndarray, mask: np.ndarray) -> np.ndarray:

@@ -18,6 +18,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from . import native
 from .geometry import Trajectory
 from .tolerances import PAIR_SEARCH_ROUND_OFF, SEPARATION_ROUND_OFF
 
@@ -400,7 +401,7 @@ def _grid_pairs(table: PathTable, speeds: np.ndarray, ends: np.ndarray, dt: floa
         group = int(min(most, max(1.0, SPAN_GROUP_PAIRS / per_span)))
         t_mid = span_mid[g0:g0 + group] * dt
         middle, heading = motion_at(table, t_mid[:, None] * speeds)  # (G, N); clamped: an arrived vehicle stays
-        found = pairs_within_reach(middle, speeds, span_half[g0:g0 + group] * dt, bound, motion.slack)
+        found = _pairs_within_reach(middle, speeds, span_half[g0:g0 + group] * dt, bound, motion.slack)
         per_span = max(1.0, found[0].size / t_mid.size)  # the next group's size follows the density
         if found[0].size:
             best, bound = _screen_spans(motion, span_lo[g0:], span_hi[g0:], middle, heading, t_mid, *found, best,
@@ -415,7 +416,7 @@ def probed_pairs(motion: FleetMotion, steps: int, bound: float) -> float:
     times = np.floor(np.arange(1, PROBE_TIMES + 1) / (PROBE_TIMES + 1) * steps) * motion.dt
     where = positions_at(motion.table, times[:, None] * motion.speeds)
     tau = np.full(PROBE_TIMES, (PROBE_SPAN // 2) * motion.dt)
-    return pairs_within_reach(where, motion.speeds, tau, bound, motion.slack)[0].size / PROBE_TIMES
+    return _pairs_within_reach(where, motion.speeds, tau, bound, motion.slack)[0].size / PROBE_TIMES
 
 
 def span_steps(motion: FleetMotion, steps: int, bound: float) -> int:
@@ -481,6 +482,32 @@ def pairs_within_reach(middle: np.ndarray, speeds: np.ndarray, tau: np.ndarray, 
         empty = np.empty(0, dtype=np.intp)
         return empty, empty.copy(), empty.copy()
     return np.concatenate(span_of), np.concatenate(first_of), np.concatenate(second_of)
+
+
+def native_pairs_within_reach(middle: np.ndarray, speeds: np.ndarray, tau: np.ndarray, bound: float, slack: float
+                              ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """:func:`pairs_within_reach` by the native kernel (:mod:`ccc_planner.native`: per span, a sweep over the points
+    sorted by x, in double precision, within the reach widened by ``PAIR_SEARCH_ROUND_OFF``): every pair within reach
+    and maybe a few a hair farther, not necessarily the same few nor in the same order (the caller's bounds decide);
+    ``None`` where the kernel is not built."""
+    kernels = native.kernels
+    if kernels is None:
+        return None
+    spans = middle.shape[0]
+    x, y = np.ascontiguousarray(middle.real), np.ascontiguousarray(middle.imag)
+    found = kernels.pairs_within_reach(x, y, spans, np.ascontiguousarray(speeds, dtype=float),
+                                       np.ascontiguousarray(tau, dtype=float), bound + slack,
+                                       1.0 + PAIR_SEARCH_ROUND_OFF)
+    span, first, second = (np.frombuffer(part, dtype=np.intp) for part in found)
+    return span, first, second
+
+
+def _pairs_within_reach(middle: np.ndarray, speeds: np.ndarray, tau: np.ndarray, bound: float, slack: float
+                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`native_pairs_within_reach` where it is built, else :func:`pairs_within_reach` (the same pairs within
+    reach)."""
+    found = native_pairs_within_reach(middle, speeds, tau, bound, slack)
+    return pairs_within_reach(middle, speeds, tau, bound, slack) if found is None else found
 
 
 def _near_pairs(points_a: _SortedPoints, points_b: _SortedPoints, lo: np.ndarray, hi: np.ndarray, extra: float
@@ -654,4 +681,5 @@ def _nearest_at_start(table: PathTable, n: int) -> _Best:
 
 __all__ = ["ALL_PAIRS_VEHICLES", "MAX_SEPARATION_STEPS", "SEPARATION_RESOLUTION", "FleetMotion", "PathTable",
            "fleet_motion", "largest_acceleration", "may_come_within", "min_separation", "motion_at",
-           "pairs_within_reach", "path_table", "positions_at", "probed_pairs", "span_steps", "speed_classes"]
+           "native_pairs_within_reach", "pairs_within_reach", "path_table", "positions_at", "probed_pairs",
+           "span_steps", "speed_classes"]

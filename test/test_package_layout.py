@@ -355,3 +355,21 @@ def test_no_private_name_is_imported_across_modules() -> None:
         private = [(module, name) for module, names in _relative_imports(path) for name in names
                    if name.startswith("_")]
         assert not private, (path.relative_to(ROOT), private)
+
+
+#: The modules of the numpy twins of the native kernels: the only ones that call them.
+NATIVE_CALLERS = {"ccc", "search", "separation"}
+
+
+def test_the_native_kernels_are_fenced() -> None:
+    """``ccc_planner.native`` is one C file and a loader that imports nothing of the package, and only the modules
+    of the kernels' numpy twins import it (each dispatching to its twin where the kernels are not built)."""
+    native = ROOT / "ccc_planner" / "native"
+    assert sorted(p.name for p in native.glob("*.c")) == ["kernels.c"]
+    for path in native.glob("*.py"):
+        outside = [m for m, _ in _relative_imports(path) if m.startswith("ccc_planner")]
+        assert not outside, (path.name, outside)
+    core = ROOT / "ccc_planner"
+    importers = {path.stem for path in core.rglob("*.py") if "native" not in path.relative_to(core).parts
+                 and any(module.startswith("ccc_planner.native") for module, _ in _relative_imports(path))}
+    assert importers == NATIVE_CALLERS

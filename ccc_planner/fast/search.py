@@ -174,7 +174,7 @@ def _approach_pole(f: FamilyGeometry, iv: _Interval, target: float, pole_at_hi: 
 def _regula_falsi(f: FamilyGeometry, iv: _Interval, a: float, b: float, fa: float, fb: float, target: float,
                   ftol: float) -> tuple[float, Arcs]:
     """The offset of a root of l - target in the sign change [a, b], and the :func:`arcs` there
-    (``search._regula_falsi``: Anderson-Bjoerck, bisecting when a step leaves the bracket and every 8th
+    (``search.regula_falsi``: Anderson-Bjoerck, bisecting when a step leaves the bracket and every 8th
     step, in the signed square of the offset when the bracket ends at the straight limit)."""
     square = a == 0.0 or b == 0.0
     if square:
