@@ -105,6 +105,7 @@ fuzz: setup
 
 clean:
 	rm -rf build install log
+	rm -f ccc_planner/native/*.so
 	find . -path ./.venv -prune -o -name __pycache__ -type d -prune -exec rm -rf {} +
 	rm -rf .pytest_cache .ruff_cache .hypothesis
 

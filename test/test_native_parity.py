@@ -9,6 +9,11 @@ independent validator.
 from __future__ import annotations
 
 import math
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -24,6 +29,7 @@ from ccc_planner.fleet import plan_fleet
 from ccc_planner.search import FINE_GRID_POINTS, GRID_POINTS
 from ccc_planner.tolerances import LENGTH_TOL, PAIR_SEARCH_ROUND_OFF
 
+ROOT = Path(__file__).resolve().parents[1]
 SETTINGS = settings(derandomize=True, deadline=None, max_examples=150, database=None)
 COORD = st.floats(-30.0, 30.0)
 HEADING = st.floats(-7.0, 7.0)
@@ -182,3 +188,21 @@ def test_fleets_are_planned_alike_with_and_without_the_kernels(size, box, monkey
     for vehicle, path, speed, arrival in zip(fleet, ours.paths, ours.speeds, ours.arrival_times):
         assert_valid_path(path, tuple(vehicle["start"]), tuple(vehicle["goal"]), speed * arrival,
                           vehicle.get("r_min", 1.0))
+
+
+def test_a_source_folder_without_a_build_loads_the_installed_kernels(tmp_path):
+    """colcon test runs pytest in the package's source folder, first on sys.path, after a build that put the kernels
+    in the install space only: the package imported from the source folder loads the installed build."""
+    built = Path(native.kernels.__file__).resolve()
+    install_root = built.parents[2]  # .../ccc_planner/native/kernels*.so
+    shutil.copytree(ROOT / "ccc_planner", tmp_path / "ccc_planner",
+                    ignore=shutil.ignore_patterns("*.so", "__pycache__"))
+    code = ("import sys, ccc_planner, ccc_planner.native as n; "
+            "print(ccc_planner.__file__); print(n.kernels.__file__ if n.kernels else None)")
+    env = {**os.environ, "PYTHONPATH": str(install_root)}
+    done = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True,
+                          timeout=60)
+    assert done.returncode == 0, done.stderr
+    package, kernels = done.stdout.split()
+    assert Path(package).resolve().is_relative_to(tmp_path.resolve())
+    assert kernels != "None" and Path(kernels).resolve() == built

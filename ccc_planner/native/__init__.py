@@ -6,24 +6,55 @@ Section 6).  Each does its numpy twin's floating-point operations in the same or
 functions, lane by lane, so the results are bit-identical (``test/test_native_parity.py``); it saves numpy's
 per-call cost (about a hundred calls per evaluation) and the evaluations of lanes that have converged.
 
-``setup.py`` builds the extension (``make setup``, ``colcon build``).  ``kernels`` is ``None`` where it is not
-built or where the environment sets ``CCC_PLANNER_NATIVE=0``: the numpy twins then run, with the same results.
+``setup.py`` builds the extension (``make setup``, ``colcon build``).  Where this package is imported from a
+source folder that holds no build of it (``colcon test`` runs pytest in the package's source folder, which comes
+first on ``sys.path``, after a ``colcon build`` without ``--symlink-install``), the build in a later ``sys.path``
+entry (the install space) is loaded.  ``kernels`` is ``None`` where none is built, where the one found has another
+``API`` (a stale build) or where the environment sets ``CCC_PLANNER_NATIVE=0``: the numpy twins then run, with the
+same results.
 """
 
 from __future__ import annotations
 
 import importlib
+import importlib.machinery
+import importlib.util
 import os
+import sys
+from pathlib import Path
 from types import ModuleType
+
+#: The interface of ``kernels.c`` this package calls (its ``API``; both change together).
+API = 1
 
 
 def _load() -> ModuleType | None:
     if os.environ.get("CCC_PLANNER_NATIVE", "1") == "0":
         return None
     try:
-        return importlib.import_module(f"{__name__}.kernels")
-    except ImportError:  # not built (a source tree without `make setup`): the numpy twins give the same results
-        return None
+        module: ModuleType | None = importlib.import_module(f"{__name__}.kernels")
+    except ImportError:  # not built here: a build elsewhere on sys.path, else the numpy twins (the same results)
+        module = _built_elsewhere()
+    return module if getattr(module, "API", None) == API else None
+
+
+def _built_elsewhere() -> ModuleType | None:
+    """The first build of the kernels in another ``sys.path`` entry's ``ccc_planner/native`` (an install space)."""
+    here = Path(__file__).resolve().parent
+    for entry in sys.path:
+        folder = Path(entry or ".").resolve() / "ccc_planner" / "native"
+        if folder == here or not folder.is_dir():
+            continue
+        for suffix in importlib.machinery.EXTENSION_SUFFIXES:
+            candidate = folder / f"kernels{suffix}"
+            if candidate.is_file():
+                spec = importlib.util.spec_from_file_location(f"{__name__}.kernels", candidate)
+                if spec is None or spec.loader is None:
+                    continue
+                module = importlib.util.module_from_spec(spec)
+                spec.loader.exec_module(module)
+                return module
+    return None
 
 
 #: The compiled kernels, or ``None`` (the numpy twins run).

@@ -747,4 +747,13 @@ static struct PyModuleDef module = {
     NULL, NULL, NULL, NULL,
 };
 
-PyMODINIT_FUNC PyInit_kernels(void) { return PyModule_Create(&module); }
+/* the interface version: ccc_planner/native/__init__.py loads only a build of the same API */
+#define KERNELS_API 1
+
+PyMODINIT_FUNC PyInit_kernels(void)
+{
+    PyObject *m = PyModule_Create(&module);
+    if (m != NULL && PyModule_AddIntConstant(m, "API", KERNELS_API) < 0)
+        Py_CLEAR(m);
+    return m;
+}
