@@ -335,3 +335,46 @@ def test_a_shutdown_racing_the_signal_handlers_is_quiet(monkeypatch: pytest.Monk
             runtime.try_shutdown_quietly()
     else:
         runtime.try_shutdown_quietly()
+
+
+#: A SIGINT while the node is built, replayed in its order: rclpy's handler shuts the context down (the node's
+#: construction fails on it), then Python's handler raises KeyboardInterrupt at the next bytecode, here the check
+#: of the context in the handling of that failure.
+SIGINT_DURING_CONSTRUCTION = """
+import sys
+import rclpy
+from rclpy.impl.implementation_singleton import rclpy_implementation
+import {module} as entry
+
+class Failing:
+    def __init__(self, *args, **kwargs):
+        rclpy.shutdown()
+        raise rclpy_implementation.RCLError("Failed to create lifecycle state machine: rcl node's context is invalid")
+
+setattr(entry, "{node_class}", Failing)
+real_ok, raised = rclpy.ok, []
+
+def ok(**kwargs):
+    if not raised:
+        raised.append(True)
+        raise KeyboardInterrupt
+    return real_ok(**kwargs)
+
+rclpy.ok = ok
+sys.exit(entry.main([]))
+"""
+
+
+@pytest.mark.parametrize("module, node_class", [("ccc_planner.ros.node", "CCCPlannerNode"),
+                                                ("ccc_planner.ros.vehicle_sim", "VehicleSimNode")])
+def test_sigint_landing_in_the_handling_of_a_failed_start_exits_quietly(ros: RosEnv, module: str,
+                                                                        node_class: str) -> None:
+    """The order of a SIGINT during the node's construction (seen in a workspace run at 1.0 s after start, rc -2
+    and a KeyboardInterrupt traceback): exit status 0, no traceback."""
+    import subprocess
+    import sys
+
+    code = SIGINT_DURING_CONSTRUCTION.format(module=module, node_class=node_class)
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert "Traceback" not in done.stderr, done.stderr

@@ -319,6 +319,17 @@ def main(args: list[str] | None = None) -> int:
 
     Returns 1 (after a FATAL log line, no traceback) if a parameter's initial value is invalid.
     """
+    try:
+        return _run(args)
+    except KeyboardInterrupt:
+        # rclpy's SIGINT handler shuts the context down, then runs Python's, which raises KeyboardInterrupt at the
+        # next bytecode: after a start that failed on the shut-down context, that is in the handling of the failure
+        # or in the clean-up, past the except clause below: the same clean stop
+        try_shutdown_quietly()
+        return 0
+
+
+def _run(args: list[str] | None) -> int:
     node = executor = None
     status = 0
     try:

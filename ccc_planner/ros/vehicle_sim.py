@@ -420,6 +420,14 @@ class VehicleSimNode(Node):
 
 def main(args: Sequence[str] | None = None) -> int:
     """Entry point of ``ccc_vehicle_sim``: spin until SIGINT/SIGTERM (status 0); 1 for an invalid start-up value."""
+    try:
+        return _run(args)
+    except KeyboardInterrupt:  # the Python-level part of a SIGINT that already stopped the start (node.main)
+        try_shutdown_quietly()
+        return 0
+
+
+def _run(args: Sequence[str] | None) -> int:
     node = None
     status = 0
     try:
