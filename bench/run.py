@@ -26,6 +26,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from ccc_planner import native
+
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
@@ -183,6 +185,7 @@ def main(argv: list[str] | None = None) -> int:
         "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "quick": args.quick,
         "machine": {"python": platform.python_version(), "cpus": os.cpu_count(), "loadavg_at_start": os.getloadavg(),
                     "platform": platform.platform()},
+        "native_kernels": native.kernels is not None,  # CCC_PLANNER_NATIVE=0 measures the numpy twins
     }
     rows: list[dict] = []
     if args.only in (None, "core"):
@@ -208,7 +211,8 @@ def main(argv: list[str] | None = None) -> int:
             rows.append(_row("node benchmarks", "-", None, "", None, results["node"]["error"]))
     results["table"] = rows
     print(f"\nccc_planner benchmarks ({'quick' if args.quick else 'full'}), load average at start "
-          f"{results['machine']['loadavg_at_start'][0]:.2f} on {os.cpu_count()} cpus")
+          f"{results['machine']['loadavg_at_start'][0]:.2f} on {os.cpu_count()} cpus, native kernels "
+          f"{'on' if results['native_kernels'] else 'off'}")
     print_table(rows)
     prof = results.get("core", {}).get("profile")
     if prof:

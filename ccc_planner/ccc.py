@@ -431,14 +431,16 @@ def arcs_at(g: FamilyGeometry, k: np.ndarray, loop1: np.ndarray | bool = False, 
 def native_arcs_at(g: FamilyGeometry, k: np.ndarray, loop1: np.ndarray | bool = False,
                    loop3: np.ndarray | bool = False, offset: np.ndarray | None = None) -> MemberArcs | None:
     """:func:`arcs_at` by the native kernel (:mod:`ccc_planner.native`), bit for bit; ``None`` where it is not
-    built or where the shapes are not those of the search (one family per lane, or (F, 1) families against
-    (F, P) parameters)."""
+    built, where the shapes are not those of the search (one family per lane, or (F, 1) families against
+    (F, P) parameters) or where there is no parameter."""
     kernels = native.kernels
     if kernels is None:
         return None
     k = np.asarray(k, dtype=float)
     shape = k.shape if offset is None else np.broadcast_shapes(k.shape, np.shape(offset))
     families = g.exists.shape
+    if 0 in shape:
+        return None
     if families == shape:
         rep = 1
     elif len(families) == len(shape) > 0 and families[:-1] == shape[:-1] and families[-1] == 1:

@@ -489,9 +489,9 @@ def native_pairs_within_reach(middle: np.ndarray, speeds: np.ndarray, tau: np.nd
     """:func:`pairs_within_reach` by the native kernel (:mod:`ccc_planner.native`: per span, a sweep over the points
     sorted by x, in double precision, within the reach widened by ``PAIR_SEARCH_ROUND_OFF``): every pair within reach
     and maybe a few a hair farther, not necessarily the same few nor in the same order (the caller's bounds decide);
-    ``None`` where the kernel is not built."""
+    ``None`` where the kernel is not built or a position is not finite."""
     kernels = native.kernels
-    if kernels is None:
+    if kernels is None or not np.isfinite(middle).all():  # (its sweep orders the points: finite ones)
         return None
     spans = middle.shape[0]
     x, y = np.ascontiguousarray(middle.real), np.ascontiguousarray(middle.imag)

@@ -1,13 +1,16 @@
 """The native kernels (``ccc_planner.native``) against their numpy twins: one parity test per pair.
 
 ``kernels.arcs`` and ``kernels.family_candidates`` must give the very bits of the numpy code (the same floating-point
-operations through the same libm functions); ``kernels.pairs_within_reach`` a superset of the pairs within reach,
-within the widened reach, and therefore the very separation.  Every path the planner returns here also passes the
-independent validator.
+operations through the same libm functions) where numpy's float64 transcendental functions are libm's
+(:data:`NUMPY_IS_LIBM`; numpy's AVX-512 loops are not, and there the two agree to round-off);
+``kernels.pairs_within_reach`` a superset of the pairs within reach, within the widened reach, and therefore the
+very separation.  Every path the planner returns here also passes the independent validator.
 """
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import math
 import os
 import shutil
@@ -36,6 +39,24 @@ HEADING = st.floats(-7.0, 7.0)
 RADIUS = st.floats(0.05, 5.0)
 
 
+def _numpy_is_libm() -> bool:
+    """Whether numpy's float64 sin, cos, arcsin, arctan2, hypot and sqrt give libm's bits here (on 20 001 values)."""
+    libm = ctypes.CDLL(ctypes.util.find_library("m"))
+    libm.hypot.restype, libm.hypot.argtypes = ctypes.c_double, [ctypes.c_double, ctypes.c_double]
+    x = np.linspace(-20.0, 20.0, 20_001)
+    y = x[::-1] * 0.37
+    u = x / 20.0
+    pairs = [(np.sin(x), [math.sin(v) for v in x.tolist()]), (np.cos(x), [math.cos(v) for v in x.tolist()]),
+             (np.arcsin(u), [math.asin(v) for v in u.tolist()]), (np.sqrt(np.abs(x)), [math.sqrt(abs(v)) for v in x]),
+             (np.arctan2(x, y), [math.atan2(a, b) for a, b in zip(x.tolist(), y.tolist())]),
+             (np.hypot(x, y), [libm.hypot(a, b) for a, b in zip(x.tolist(), y.tolist())])]
+    return all(np.array_equal(ours, np.array(theirs)) for ours, theirs in pairs)
+
+
+#: Where this holds (machines without numpy's AVX-512 loops, as this project's), the kernels give numpy's bits.
+NUMPY_IS_LIBM = _numpy_is_libm()
+
+
 def _bits(a: np.ndarray) -> np.ndarray:
     """The float64 bits of ``a``, every nan alike (a nan's payload is not a result)."""
     a = np.ascontiguousarray(a, dtype=float)
@@ -48,8 +69,10 @@ def _assert_same_bits(ours, theirs, what: str) -> None:
         assert x.shape == y.shape, (what, name)
         if y.dtype == bool or np.issubdtype(y.dtype, np.integer):
             assert np.array_equal(x, y), (what, name)
-        else:
+        elif NUMPY_IS_LIBM:
             assert np.array_equal(_bits(x), _bits(y)), (what, name, x, y)
+        else:  # numpy's own transcendental loops: round-off
+            assert np.allclose(x, y, rtol=1e-9, atol=1e-9, equal_nan=True), (what, name, x, y)
 
 
 @pytest.fixture(autouse=True)
@@ -183,7 +206,11 @@ def test_fleets_are_planned_alike_with_and_without_the_kernels(size, box, monkey
     with monkeypatch.context() as m:
         m.setattr(native, "kernels", None)
         theirs = plan_fleet(fleet)
-    assert ours == theirs
+    if NUMPY_IS_LIBM:
+        assert ours == theirs
+    else:  # numpy's own transcendental loops: round-off
+        assert math.isclose(ours.arrival_time, theirs.arrival_time, rel_tol=1e-12)
+        assert math.isclose(ours.min_separation, theirs.min_separation, rel_tol=1e-9, abs_tol=1e-9)
     assert ours.min_separation is not None
     for vehicle, path, speed, arrival in zip(fleet, ours.paths, ours.speeds, ours.arrival_times):
         assert_valid_path(path, tuple(vehicle["start"]), tuple(vehicle["goal"]), speed * arrival,
@@ -192,17 +219,21 @@ def test_fleets_are_planned_alike_with_and_without_the_kernels(size, box, monkey
 
 def test_a_source_folder_without_a_build_loads_the_installed_kernels(tmp_path):
     """colcon test runs pytest in the package's source folder, first on sys.path, after a build that put the kernels
-    in the install space only: the package imported from the source folder loads the installed build."""
+    in the install space only: the package imported from the source folder loads the installed build, passing over
+    a damaged build earlier on sys.path."""
     built = Path(native.kernels.__file__).resolve()
     install_root = built.parents[2]  # .../ccc_planner/native/kernels*.so
-    shutil.copytree(ROOT / "ccc_planner", tmp_path / "ccc_planner",
-                    ignore=shutil.ignore_patterns("*.so", "__pycache__"))
+    source = tmp_path / "source"
+    shutil.copytree(ROOT / "ccc_planner", source / "ccc_planner", ignore=shutil.ignore_patterns("*.so", "__pycache__"))
+    damaged = tmp_path / "damaged" / "ccc_planner" / "native"
+    damaged.mkdir(parents=True)
+    (damaged / built.name).write_bytes(b"not a shared object")
     code = ("import sys, ccc_planner, ccc_planner.native as n; "
             "print(ccc_planner.__file__); print(n.kernels.__file__ if n.kernels else None)")
-    env = {**os.environ, "PYTHONPATH": str(install_root)}
-    done = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True,
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(damaged.parents[1]), str(install_root)])}
+    done = subprocess.run([sys.executable, "-c", code], cwd=source, env=env, capture_output=True, text=True,
                           timeout=60)
     assert done.returncode == 0, done.stderr
     package, kernels = done.stdout.split()
-    assert Path(package).resolve().is_relative_to(tmp_path.resolve())
+    assert Path(package).resolve().is_relative_to(source.resolve())
     assert kernels != "None" and Path(kernels).resolve() == built

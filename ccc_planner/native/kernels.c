@@ -6,13 +6,13 @@
  *                      regula falsi (search.regula_falsi) (paper Section 6)
  *   pairs_within_reach <-> ccc_planner.separation.pairs_within_reach  the fleet separation's pair search
  *
- * The first three perform the floating-point operations of its numpy twin in the same order through the same libm
- * functions (numpy's float64 sin, cos, atan2, asin, sqrt and hypot are libm's on machines without AVX-512
- * loops), so the results are bit-identical; it is compiled with -ffp-contract=off so that no a * b + c is
- * fused.  The pair search returns, like its twin, every pair within reach and maybe a few a hair farther (not
- * the same few: the caller's exact bounds decide, so the separation is the same).  test/test_native_parity.py
- * checks each pair (the first three bit for bit).  Only the Python C API and the buffer
- * protocol are used: no numpy headers are needed to build it.
+ * The first two perform the floating-point operations of their numpy twins in the same order through the same libm
+ * functions, so the results are bit-identical where numpy's float64 sin, cos, atan2, asin, sqrt and hypot are
+ * libm's (machines without numpy's AVX-512 loops; elsewhere they agree to round-off); compiled with
+ * -ffp-contract=off so that no a * b + c is fused.  The pair search returns, like its twin, every pair within
+ * reach and maybe a few a hair farther (not the same few: the caller's exact bounds decide, so the separation is
+ * the same).  test/test_native_parity.py checks each pair.  Only the Python C API and the buffer protocol are
+ * used: no numpy headers are needed to build it.
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -156,6 +156,10 @@ static const void *buffer_of(Held *h, PyObject *obj, const char *format, Py_ssiz
         PyErr_Format(PyExc_TypeError, "%s: expected a C-contiguous buffer of format '%s'", name, format);
         return NULL;
     }
+    if (n > PY_SSIZE_T_MAX / size) {
+        PyErr_Format(PyExc_OverflowError, "%s: %zd items is too many", name, n);
+        return NULL;
+    }
     if (n >= 0 && view->len != n * size) {
         PyErr_Format(PyExc_ValueError, "%s: expected %zd items, got %zd", name, n, view->len / size);
         return NULL;
@@ -224,6 +228,10 @@ static PyObject *arcs(PyObject *self, PyObject *args)
     c.top = c.two_pi - c.angle_snap;
     if (fam.count < 0 || rep < 1) {
         PyErr_SetString(PyExc_ValueError, "arcs: count must be >= 0 and rep >= 1");
+        return NULL;
+    }
+    if (fam.count && rep > PY_SSIZE_T_MAX / N_ARCS / fam.count) {
+        PyErr_SetString(PyExc_OverflowError, "arcs: count * rep lanes is too many");
         return NULL;
     }
     const Py_ssize_t n = fam.count * rep;
@@ -363,7 +371,7 @@ static inline void arcs_near(const Families *fam, Py_ssize_t f, double pole, dou
 PyDoc_STRVAR(family_candidates_doc,
 "family_candidates(stacked, fields, exists, pts, target, r_min, ftol, fractions, constants)\n"
 "    -> (family, pole, offset, loop1, loop3, arcs) as bytes\n\n"
-"ccc_planner.search.family_candidates: the candidate members of length target[f] (metres) of each family f\n"
+"ccc_planner.search.native_family_candidates: the candidate members of length target[f] (metres) of each family f\n"
 "(``stacked`` as for arcs, one family per row of the sorted cut points ``pts`` (F, P) radians; ``r_min``, ``ftol``\n"
 "(F,) metres; ``fractions`` where brackets are subdivided): exact matches at the low ends of the intervals, at the\n"
 "high ends, then the roots, in the order of the vectorised search.  family as Py_ssize_t, pole and offset float64,\n"
@@ -652,7 +660,8 @@ static void resort(Py_ssize_t *order, Py_ssize_t *tmp, Py_ssize_t n, const doubl
 PyDoc_STRVAR(pairs_doc,
 "pairs_within_reach(x, y, spans, speeds, tau, extra, widen) -> (span, i, j) as bytes of Py_ssize_t\n\n"
 "Every (span g, i < j) whose points (x[g, i], y[g, i]) and (x[g, j], y[g, j]) ((spans, N) float64, metres)\n"
-"are within ((speeds[i] + speeds[j]) * tau[g] + extra) * widen (m; speeds (N,) m/s, tau (spans,) s): per span a\n"
+"are within ((speeds[i] + speeds[j]) * tau[g] + extra) * widen (at least 1e-140; m; speeds (N,) m/s, tau\n"
+"(spans,) s), finite points: per span a\n"
 "sweep over the points sorted by x (from the order of the span before, nearly sorted).");
 
 static PyObject *pairs_within_reach(PyObject *self, PyObject *args)
@@ -669,6 +678,10 @@ static PyObject *pairs_within_reach(PyObject *self, PyObject *args)
     Py_ssize_t *order = NULL;
     const double *speeds = buffer_of(&h, speeds_obj, "d", -1, 0, 0, "speeds", &n);
     const double *x, *y, *tau;
+    if (speeds != NULL && n && spans > PY_SSIZE_T_MAX / n) {
+        PyErr_SetString(PyExc_OverflowError, "pairs_within_reach: spans * N points is too many");
+        goto done;
+    }
     if (speeds == NULL || spans < 0
         || !(x = buffer_of(&h, x_obj, "d", spans * n, 0, 0, "x", NULL))
         || !(y = buffer_of(&h, y_obj, "d", spans * n, 0, 0, "y", NULL))
@@ -705,7 +718,8 @@ static PyObject *pairs_within_reach(PyObject *self, PyObject *args)
                 const double dx = gx[j] - xi;
                 if (dx > window)
                     break;
-                const double limit = ((vi + speeds[j]) * t + extra) * widen;
+                /* (at least 1e-140 m: no squared distance below it is lost to underflow) */
+                const double limit = fmax(((vi + speeds[j]) * t + extra) * widen, 1e-140);
                 const double dy = gy[j] - yi;
                 if (dx * dx + dy * dy <= limit * limit)
                     failed = push(&out[0], g) || push(&out[1], i < j ? i : j) || push(&out[2], i < j ? j : i);
