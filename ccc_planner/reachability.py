@@ -345,6 +345,7 @@ def classify(p: np.ndarray, q: np.ndarray, r: np.ndarray, pieces: np.ndarray) ->
     path_scale = np.maximum.reduce([np.ones(n), r, l_m])
     eps = SAME_PATH_TOL * path_scale
     as_csc, two_arc = _two_arc_as_csc(best, index, r, eps)
+    as_csc = _one_arc_as_csc(as_csc, index, EMPTY_MIDDLE_TOL * path_scale)
     csc = (index < 4) | two_arc
     sets = np.stack(
         [
@@ -408,6 +409,21 @@ def _two_arc_as_csc(best: np.ndarray, index: np.ndarray, r: np.ndarray, eps: np.
     shifted[:, 0] = np.where(first_empty, best[:, 1], best[:, 0])
     shifted[:, 2] = np.where(first_empty, best[:, 2], best[:, 1])
     return np.where(two_arc[:, None], shifted, best), two_arc
+
+
+def _one_arc_as_csc(pieces: np.ndarray, index: np.ndarray, empty: np.ndarray) -> np.ndarray:
+    """An LSL or RSR shortest word whose straight is empty (at most ``empty`` metres, (N,)) is one arc: its two
+    circles are one (the goal on the start's circle), so it is classified as that arc, ``(eta1 + eta3, 0, 0)``
+    or ``(0, 0, eta1 + eta3)`` (N, 3; the arc in the place of the longer part): the arc's whole angle decides O1 /
+    O2 (an arc of pi r_min or more reaches every longer length, Lemma on CSC paths with eta >= pi), not the
+    arbitrary split of it that nearly coincident centres give."""
+    one_arc = (index < 2) & (pieces[:, 1] <= empty)
+    total = pieces[:, 0] + pieces[:, 2]
+    first = pieces[:, 0] >= pieces[:, 2]
+    whole = np.zeros_like(pieces)
+    whole[:, 0] = np.where(first, total, 0.0)
+    whole[:, 2] = np.where(first, 0.0, total)
+    return np.where(one_arc[:, None], whole, pieces)
 
 
 def _prefer_csc_over_artefact(pieces, totals, index, l_m, r, scale) -> np.ndarray:

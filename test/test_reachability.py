@@ -435,3 +435,31 @@ def test_the_cached_reachable_set_is_the_computed_one():
     reachability.reachable_lengths_and_candidates(a, Pose(0.0, 0.0, -0.0), 1.0)
     assert reachability._cached_reachable_lengths.cache_info().misses == 2  # -0.0 is a pair of its own
     assert reachable_lengths(a, b, 2.0).r_min == 2.0
+
+
+#: Goals within round-off of the start's circle, the arc from start to goal longer than pi r_min, whose shortest
+#: word LSL has an empty straight that splits the arc arbitrarily, its first part just under pi r_min (from the fleet
+#: acceptance run and the golden queries): they were classified Oc with a gap that the planner's own paths fill.
+NEAR_CIRCLE_PAIRS = [
+    ((-4.138039239216571, 1.5813066733308, -0.8555754534002485),
+     (-3.809389232286832, 4.213672801670834, 3.748754182400728), 1.7821720876669864, (8.2057, 19.4034)),
+    ((2.5312790442918587, -8.974688158798326, 0.6609071783508125),
+     (-2.1309156551749364, -6.38620781679281, 4.608614811653526), 2.898557241258138, (11.44, 29.66)),
+]
+
+
+@pytest.mark.parametrize("start, goal, r_min, old_gap", NEAR_CIRCLE_PAIRS)
+def test_a_goal_on_the_start_circle_past_a_half_turn_has_no_gap(start, goal, r_min, old_gap):
+    """An LSL / RSR shortest path with an empty straight is one arc; one of pi r_min or more reaches every longer
+    length (O1): both twins say [l_m, inf), and plan and plan_batch find valid paths across the old gap."""
+    from ccc_planner import plan, plan_batch
+
+    one = reachable_lengths(start, goal, r_min)
+    many = reachable_intervals(np.array([start]), np.array([goal]), np.array([r_min]))
+    assert one.reachability_class == "O" and one.intervals == ((one.l_m, math.inf),)
+    assert not many.has_gap[0] and many.l_m[0] == one.l_m
+    lengths = np.linspace(*old_gap, 7)[1:-1].tolist()
+    batch = plan_batch([{"start": start, "goal": goal, "length": length, "r_min": r_min} for length in lengths])
+    for length, path in zip(lengths, batch):
+        assert_valid_path(path, start, goal, length, r_min)
+        assert_valid_path(plan(start, goal, length, r_min), start, goal, length, r_min)

@@ -49,6 +49,7 @@ def classify(start: Pose, goal: Pose, r: float, existing: Sequence[tuple[int, tu
     path_scale = max(1.0, r, l_m)
     eps = SAME_PATH_TOL * path_scale
     as_csc, two_arc = _two_arc_as_csc(best, index, r, eps)
+    as_csc = _one_arc_as_csc(as_csc, index, EMPTY_MIDDLE_TOL * path_scale)
     csc = index < 4 or two_arc
     sets = (_ge(as_csc[0] / r, math.pi), _ge(as_csc[2] / r, math.pi), _ge(as_csc[1], 4.0 * r),
             _ge(_centre_distance(start, goal, -r), 4.0 * r), _ge(_centre_distance(start, goal, r), 4.0 * r))
@@ -119,6 +120,14 @@ def _prefer_csc_over_artefact(pieces: list, totals: list[float], index: int, l_m
         return index
     near = [j for j in range(4) if totals[j] <= l_m + ARTEFACT_TOL * scale]
     return near[0] if near else index
+
+
+def _one_arc_as_csc(pieces: tuple[float, float, float], index: int, empty: float) -> tuple[float, float, float]:
+    """``ccc_planner.reachability._one_arc_as_csc`` of one pair."""
+    if not (index < 2 and pieces[1] <= empty):
+        return pieces
+    total = pieces[0] + pieces[2]
+    return (total, 0.0, 0.0) if pieces[0] >= pieces[2] else (0.0, 0.0, total)
 
 
 def _two_arc_as_csc(best: tuple[float, float, float], index: int, r: float, eps: float
