@@ -11,7 +11,9 @@ a member of a family with terminal radii r1, r3.  Each family's length l(k) is s
    root-found between sign changes (regula falsi, Anderson-Bjoerck), every member kept only if it is a true
    solution (length, curvature bound, joins).
 
-The float twin of one query is :mod:`ccc_planner.fast.search` (the same steps on Python floats).
+The float twin of one query is :mod:`ccc_planner.fast.search` (the same steps on Python floats); the steps of
+2. before the check of the members found have a native twin (:func:`native_family_candidates`, the same floats in
+C), which :func:`solve_families` runs where it is built.
 """
 
 from __future__ import annotations
@@ -53,7 +55,8 @@ from .tolerances import (
 )
 
 __all__ = ["FINE_GRID_POINTS", "GRID_POINTS", "SUBDIVISIONS", "Solutions", "cut_points", "fixed_cut_list",
-           "fixed_cut_points", "interior_fraction_list", "interior_fractions", "solve_families"]
+           "fixed_cut_points", "interior_fraction_list", "interior_fractions", "native_family_candidates",
+           "regula_falsi", "solve_families"]
 
 
 #: Uniform cut points of the first search.  The other cut points (k_a, k_b, |r2| = r_min, the straight
