@@ -209,11 +209,28 @@ def min_separation(paths: Sequence[Trajectory], speeds: Sequence[float], travel_
         dt = horizon / MAX_SEPARATION_STEPS
     steps = int(math.floor(horizon / dt)) + 1
     table = path_table(paths)
-
+    together = _together_at_start(table, n)
+    if together is not None:  # distance 0 at the first sample time: nothing comes nearer or earlier
+        return 0.0, together[0], together[1], 0.0, dt
     best = _all_pairs(table, speeds, ends, dt, steps) if n <= ALL_PAIRS_VEHICLES else _grid_pairs(
         table, speeds, ends, dt, steps)
     distance, when, i, j = best
     return distance, i, j, when, dt
+
+
+def _together_at_start(table: PathTable, n: int) -> tuple[int, int] | None:
+    """The lowest pair ``(i, j)`` of vehicles at one position at t = 0 (where every vehicle travels), or ``None``:
+    the separation then, 0 at the earliest time (the screens would compare every such pair at every sample time
+    to learn it: seconds for a few hundred vehicles starting from one pose)."""
+    at_start = positions_at(table, np.zeros(n))
+    order = np.lexsort((np.arange(n), at_start.imag, at_start.real))  # by position, then index
+    ordered = at_start[order]
+    same = np.flatnonzero(ordered[1:] == ordered[:-1])
+    if same.size == 0:
+        return None
+    pairs = np.stack([order[same], order[same + 1]], axis=1)  # (lower, higher) index of neighbours in a group
+    first = np.lexsort((pairs[:, 1], pairs[:, 0]))[0]
+    return int(pairs[first, 0]), int(pairs[first, 1])
 
 
 #: The best separation so far: (distance m, time s, i, j), ordered as ties are broken.

@@ -364,3 +364,19 @@ def test_the_largest_acceleration_covers_every_segment_travelled():
     whole = speeds[rows] ** 2 * np.abs(table.kappa[rows]).max(axis=1)
     assert (got >= needed).all() and (got <= whole).all()
     assert np.count_nonzero(got < 0.5 * whole) > count // 4
+
+
+@pytest.mark.parametrize("size, shared", [(6, [(3, 5)]), (60, [(7, 40), (2, 9, 51)]), (300, [tuple(range(300))])])
+def test_vehicles_together_at_the_start_have_the_separation_of_the_scan(size, shared, monkeypatch):
+    """Vehicles that start from one pose (a depot; here groups of them, or the whole fleet) are 0 apart at t = 0:
+    the separation is that of the scan (the lowest such pair), small fleets and large, found at once (300 vehicles
+    at one pose took seconds in the screens)."""
+    fleet = random_fleet(np.random.default_rng(size), size=size, kinds=("random", "oc_gap"))
+    for group in shared:
+        for i in group[1:]:
+            fleet[i]["start"] = list(fleet[group[0]]["start"])
+    result = _planned(fleet)
+    expected = _scan_result(result, 0.5) if size <= 60 else (0.0, 0, 1, 0.0, None)
+    for got in _both_screenings(result.paths, result.speeds, result.arrival_times, 0.5, monkeypatch):
+        assert got[:4] == expected[:4]
+    assert expected[0] == 0.0 and expected[3] == 0.0
