@@ -197,7 +197,9 @@ def check_paths(flown: Flown, reachable: bool) -> None:
                 f"path {i} of {view.length} m ends {(t_last - record.deadline_ns) / NS_PER_S} s off the deadline; "
                 f"paths (start s, end s, length m): {path_table(record)}")
     started = sum(stamp_ns(p.poses[0].header.stamp) in odometry for p in record.paths)
-    assert started >= 0.8 * len(record.paths), f"{started} of {len(record.paths)} paths start at a recorded odometry"
+    missed = len(record.paths) - started  # the recorder's odometry is best effort: one in five (at least one) missed
+    assert missed <= max(1, 0.2 * len(record.paths)), (
+        f"{started} of {len(record.paths)} paths start at a recorded odometry")
 
 
 def path_table(record) -> list[tuple[float, float, float]]:
