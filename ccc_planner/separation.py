@@ -209,21 +209,21 @@ def min_separation(paths: Sequence[Trajectory], speeds: Sequence[float], travel_
         dt = horizon / MAX_SEPARATION_STEPS
     steps = int(math.floor(horizon / dt)) + 1
     table = path_table(paths)
-    together = _together_at_start(table, n)
+    at_start = positions_at(table, np.zeros(n))  # every vehicle travels at t = 0
+    together = _together_at_start(at_start)
     if together is not None:  # distance 0 at the first sample time: nothing comes nearer or earlier
         return 0.0, together[0], together[1], 0.0, dt
     best = _all_pairs(table, speeds, ends, dt, steps) if n <= ALL_PAIRS_VEHICLES else _grid_pairs(
-        table, speeds, ends, dt, steps)
+        table, speeds, ends, dt, steps, at_start)
     distance, when, i, j = best
     return distance, i, j, when, dt
 
 
-def _together_at_start(table: PathTable, n: int) -> tuple[int, int] | None:
-    """The lowest pair ``(i, j)`` of vehicles at one position at t = 0 (where every vehicle travels), or ``None``:
-    the separation then, 0 at the earliest time (the screens would compare every such pair at every sample time
-    to learn it: seconds for a few hundred vehicles starting from one pose)."""
-    at_start = positions_at(table, np.zeros(n))
-    order = np.lexsort((np.arange(n), at_start.imag, at_start.real))  # by position, then index
+def _together_at_start(at_start: np.ndarray) -> tuple[int, int] | None:
+    """The lowest pair ``(i, j)`` of vehicles at one position at t = 0 (``at_start``: their positions, complex
+    metres), or ``None``: the separation then, 0 at the earliest time (the screens would compare every such pair at
+    every sample time to learn it: seconds for a few hundred vehicles starting from one pose)."""
+    order = np.lexsort((np.arange(at_start.size), at_start.imag, at_start.real))  # by position, then index
     ordered = at_start[order]
     same = np.flatnonzero(ordered[1:] == ordered[:-1])
     if same.size == 0:
@@ -392,17 +392,18 @@ def may_come_within(motion: FleetMotion, a: np.ndarray, b: np.ndarray, t_mid: np
     return near[~(smooth & (second > limit))]
 
 
-def _grid_pairs(table: PathTable, speeds: np.ndarray, ends: np.ndarray, dt: float, steps: int) -> _Best:
+def _grid_pairs(table: PathTable, speeds: np.ndarray, ends: np.ndarray, dt: float, steps: int,
+                at_start: np.ndarray) -> _Best:
     """:func:`min_separation` of a large fleet, coarse to fine.  The sample steps are cut into spans
     (:func:`span_steps`); for a group of spans at once (at most ``SPAN_GROUP_POINTS`` / N, and about
     ``SPAN_GROUP_PAIRS`` pairs within reach: memory), the positions at the spans' middles give the pairs within
     reach there (:func:`pairs_within_reach`: the bound so far plus what the two vehicles can close in half a span),
     and those whose motion can close the gap to the bound (:func:`may_come_within`) are refined (:func:`_refine`).
     The bound is the least live distance at any middle seen so far (a sample that the scan also evaluates) or the
-    nearest found."""
+    nearest found, first the nearest at t = 0 (``at_start``: the positions then, complex metres)."""
     n = table.length.size
     motion = fleet_motion(table, speeds, ends, dt)
-    best = _nearest_at_start(table, n)  # every vehicle travels at t = 0: a distance that occurs
+    best = _nearest_at_start(at_start)  # every vehicle travels at t = 0: a distance that occurs
     bound = best[0]
     probed = probed_pairs(motion, steps, bound)
     span = SPAN_STEPS or _balanced_span(probed, n)
@@ -682,14 +683,14 @@ def _refine(motion: FleetMotion, i: np.ndarray, j: np.ndarray, k0: np.ndarray, k
     return best, bound
 
 
-def _nearest_at_start(table: PathTable, n: int) -> _Best:
-    """The nearest two vehicles at t = 0: (distance m, 0.0, i, j), the distance computed as :func:`_scan` does."""
+def _nearest_at_start(pos: np.ndarray) -> _Best:
+    """The nearest two vehicles at t = 0 (``pos``: their positions then, complex metres): (distance m, 0.0, i, j),
+    the distance computed as :func:`_scan` does."""
     from scipy.spatial import cKDTree
 
-    pos = positions_at(table, np.zeros(n))
     points = np.column_stack([pos.real, pos.imag])
     neighbour = cKDTree(points).query(points, k=2)[1]
-    own = np.arange(n)
+    own = np.arange(pos.size)
     other = np.where(neighbour[:, 0] == own, neighbour[:, 1], neighbour[:, 0])  # duplicates: either order
     i = int(np.argmin(np.abs(pos - pos[other])))
     i, j = sorted((i, int(other[i])))

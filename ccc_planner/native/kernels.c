@@ -222,8 +222,8 @@ static PyObject *arcs(PyObject *self, PyObject *args)
     Families fam;
     Py_ssize_t rep;
     Constants c;
-    if (!PyArg_ParseTuple(args, "OOOnnOOOOO" CONSTANTS_FORMAT, &stacked, &rows, &exists, &fam.count, &rep, &k_obj, &offset_obj,
-                          &loop1_obj, &loop3_obj, &out_obj, CONSTANTS_ARGS(c)))
+    if (!PyArg_ParseTuple(args, "OOOnnOOOOO" CONSTANTS_FORMAT, &stacked, &rows, &exists, &fam.count, &rep, &k_obj,
+                          &offset_obj, &loop1_obj, &loop3_obj, &out_obj, CONSTANTS_ARGS(c)))
         return NULL;
     c.top = c.two_pi - c.angle_snap;
     if (fam.count < 0 || rep < 1) {
@@ -265,38 +265,35 @@ done:
 
 /* ---- regula falsi ------------------------------------------------------------------------------------- */
 
-/* search.regula_falsi of one lane: the same steps as the vectorised loop, in which a lane that is done keeps
- * its offset (and is evaluated there again) until every lane is done */
-static void regula_falsi_lane(const Families *fam, Py_ssize_t i, double pole, double a, double b, double fa,
-                              double fb, int loop1, int loop3, double target, double ftol, int solved,
-                              const Constants *c, double *offset_out, double *arcs_out)
+/* the arcs at k = pole + offset (the evaluation of every candidate: ccc.evaluate with an offset) */
+static inline void arcs_near(const Families *fam, Py_ssize_t f, double pole, double offset, int loop1, int loop3,
+                             const Constants *c, double *out)
 {
-    const int square = !solved && (a == 0.0 || b == 0.0);
+    double ck, sk;
+    cos_sin(pole, offset, 1, c, &ck, &sk);
+    member_arcs(fam, f, ck, sk, loop1, loop3, c, out);
+}
+
+/* search.regula_falsi of one lane of family f (the vectorised loop keeps a converged lane's offset until every lane
+ * has converged, and evaluates it there again: the same final offset and arcs) */
+static void regula_falsi_lane(const Families *fam, Py_ssize_t f, double pole, double a, double b, double fa,
+                              double fb, int loop1, int loop3, double target, double ftol, const Constants *c,
+                              double *offset_out, double *arcs_out)
+{
+    const int square = a == 0.0 || b == 0.0;
     if (square) {
         a = a * fabs(a);
         b = b * fabs(b);
     }
-    double cc = 0.5 * (a + b), offset = cc;
     const double root_tol = c->root_tol_fraction * ftol;
-    int done = solved;
+    double offset = 0.0;
     for (int it = 0; it < 200; it++) {
-        if (!done) {
-            const double denom = fb - fa;
-            const double half = 0.5 * (a + b);
-            const double rf = denom != 0 ? (a * fb - b * fa) / denom : half;
-            double step;
-            if (it % 8 == 7)
-                step = half;
-            else
-                step = (rf > nan_min(a, b) && rf < nan_max(a, b)) ? rf : half;
-            cc = step;
-        }
+        const double denom = fb - fa;
+        const double half = 0.5 * (a + b);
+        const double rf = denom != 0 ? (a * fb - b * fa) / denom : half;
+        const double cc = (it % 8 != 7 && rf > nan_min(a, b) && rf < nan_max(a, b)) ? rf : half;
         offset = square ? copysign(sqrt(fabs(cc)), cc) : cc;
-        double ck, sk;
-        cos_sin(pole, offset, 1, c, &ck, &sk);
-        member_arcs(fam, i, ck, sk, loop1, loop3, c, arcs_out);
-        if (done)
-            break; /* evaluated at its final offset, as the vectorised loop's last evaluation */
+        arcs_near(fam, f, pole, offset, loop1, loop3, c, arcs_out);
         const double fc = arcs_out[LENGTH] - target;
         const int collapsed = fabs(b - a) <= nan_max(c->two_ulps * fabs(cc), c->bracket_floor);
         if (fabs(fc) <= root_tol || collapsed)
@@ -359,15 +356,6 @@ static inline int finite_opposite(double x, double y)
     return isfinite(x) && isfinite(y) && sign_of(x) * sign_of(y) < 0;
 }
 
-/* the arcs at k = pole + offset (the evaluation of every candidate: ccc.evaluate with an offset) */
-static inline void arcs_near(const Families *fam, Py_ssize_t f, double pole, double offset, int loop1, int loop3,
-                             const Constants *c, double *out)
-{
-    double ck, sk;
-    cos_sin(pole, offset, 1, c, &ck, &sk);
-    member_arcs(fam, f, ck, sk, loop1, loop3, c, out);
-}
-
 PyDoc_STRVAR(family_candidates_doc,
 "family_candidates(stacked, fields, exists, pts, target, r_min, ftol, fractions, constants)\n"
 "    -> (family, pole, offset, loop1, loop3, arcs) as bytes\n\n"
@@ -408,11 +396,9 @@ static PyObject *family_candidates(PyObject *self, PyObject *args)
         PyErr_SetString(PyExc_ValueError, "fractions: at most 64 subdivisions");
         goto done;
     }
-    if (n == 0 || total % n != 0 || total / n < 2) {
-        if (n != 0 || total != 0) {
-            PyErr_SetString(PyExc_ValueError, "pts: expected (F, P) cut points, P >= 2");
-            goto done;
-        }
+    if (n ? total % n != 0 || total / n < 2 : total != 0) {
+        PyErr_SetString(PyExc_ValueError, "pts: expected (F, P) cut points, P >= 2");
+        goto done;
     }
     const Py_ssize_t p = n ? total / n : 0, m = p > 0 ? p - 1 : 0;
     iv = PyMem_RawMalloc((size_t)(m ? m : 1) * sizeof(Interval));
@@ -442,8 +428,8 @@ static PyObject *family_candidates(PyObject *self, PyObject *args)
             const double lo = k[j], hi = k[j + 1], mid = 0.5 * (lo + hi);
             /* ok: a piece, and |r2| >= r_min at its middle (ccc.middle_curvature) */
             const double ck = cos(mid);
-            const double curvature = fam.exists[f] ? fabs(ck / (g[R1][f] * ck + g[PSI][f] * (g[C_BAR][f] + g[A_BAR][f] * ck)))
-                                                   : INFINITY;
+            const double den1 = g[C_BAR][f] + g[A_BAR][f] * ck;
+            const double curvature = fam.exists[f] ? fabs(ck / (g[R1][f] * ck + g[PSI][f] * den1)) : INFINITY;
             v->ok = (hi - lo > 0) && (curvature * r_min[f] <= limit);
             /* ccc.nearest_pole: the first of the nearest */
             int best = 0;
@@ -537,7 +523,7 @@ static PyObject *family_candidates(PyObject *self, PyObject *args)
                     continue;
                 Candidate cand = {f, v->pole, 0.0, v->loop1, v->loop3, {0}};
                 regula_falsi_lane(&fam, f, v->pole, offs[q], offs[q + 1], fs[q], fs[q + 1], v->loop1, v->loop3, tgt,
-                                  tol, 0, &c, &cand.offset, cand.arcs);
+                                  tol, &c, &cand.offset, cand.arcs);
                 failed = append_bytes(&roots, &cand, sizeof cand);
             }
         }
@@ -598,25 +584,6 @@ done:
 
 /* ---- the separation's pair search ---------------------------------------------------------------------- */
 
-typedef struct {
-    Py_ssize_t *data;
-    Py_ssize_t size, capacity;
-} Indices;
-
-static int push(Indices *v, Py_ssize_t value)
-{
-    if (v->size == v->capacity) {
-        const Py_ssize_t capacity = v->capacity ? 2 * v->capacity : 1024;
-        Py_ssize_t *data = PyMem_RawRealloc(v->data, (size_t)capacity * sizeof(Py_ssize_t));
-        if (data == NULL)
-            return -1;
-        v->data = data;
-        v->capacity = capacity;
-    }
-    v->data[v->size++] = value;
-    return 0;
-}
-
 /* sort the indices ``order`` (n) by ``key[order[.]]``, ``tmp`` (n) scratch: a bottom-up merge sort (stable) */
 static void merge_sort(Py_ssize_t *order, Py_ssize_t *tmp, Py_ssize_t n, const double *key)
 {
@@ -674,7 +641,7 @@ static PyObject *pairs_within_reach(PyObject *self, PyObject *args)
         return NULL;
     Held h = {.held = 0};
     PyObject *result = NULL;
-    Indices out[3] = {{NULL, 0, 0}, {NULL, 0, 0}, {NULL, 0, 0}};
+    Bytes out[3] = {{NULL, 0, 0}, {NULL, 0, 0}, {NULL, 0, 0}}; /* span, i, j as Py_ssize_t */
     Py_ssize_t *order = NULL;
     const double *speeds = buffer_of(&h, speeds_obj, "d", -1, 0, 0, "speeds", &n);
     const double *x, *y, *tau;
@@ -721,8 +688,11 @@ static PyObject *pairs_within_reach(PyObject *self, PyObject *args)
                 /* (at least 1e-140 m: no squared distance below it is lost to underflow) */
                 const double limit = fmax(((vi + speeds[j]) * t + extra) * widen, 1e-140);
                 const double dy = gy[j] - yi;
-                if (dx * dx + dy * dy <= limit * limit)
-                    failed = push(&out[0], g) || push(&out[1], i < j ? i : j) || push(&out[2], i < j ? j : i);
+                if (dx * dx + dy * dy <= limit * limit) {
+                    const Py_ssize_t pair[3] = {g, i < j ? i : j, i < j ? j : i};
+                    for (int k = 0; k < 3 && !failed; k++)
+                        failed = append_bytes(&out[k], &pair[k], sizeof pair[k]);
+                }
             }
         }
     }
@@ -733,7 +703,7 @@ static PyObject *pairs_within_reach(PyObject *self, PyObject *args)
     }
     result = PyTuple_New(3);
     for (int k = 0; result && k < 3; k++) {
-        PyObject *bytes = PyBytes_FromStringAndSize((const char *)out[k].data, out[k].size * (Py_ssize_t)sizeof(Py_ssize_t));
+        PyObject *bytes = PyBytes_FromStringAndSize(out[k].data, out[k].size);
         if (bytes == NULL) {
             Py_CLEAR(result);
             break;
